@@ -1,0 +1,43 @@
+# ropefem — two commands set up a fresh machine: `make case-1x36` and `make test`.
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed-stamp
+RESULTS ?= results
+QUIET   ?=
+
+.PHONY: install sysdeps test case-1x36 case-1x6 case-1x6-sheave bench verify clean
+
+$(STAMP): pyproject.toml
+	@bash scripts/sysdeps.sh
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+sysdeps:
+	@bash scripts/sysdeps.sh
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+case-1x36: $(STAMP)
+	$(BIN)/ropefem run cases/1x36.toml --out $(RESULTS)/1x36 $(QUIET)
+
+case-1x6: $(STAMP)
+	$(BIN)/ropefem run cases/1x6.toml --out $(RESULTS)/1x6 $(QUIET)
+
+case-1x6-sheave: $(STAMP)
+	$(BIN)/ropefem run cases/1x6-sheave.toml --out $(RESULTS)/1x6-sheave $(QUIET)
+
+# Long studies: never part of `make test`.
+bench: $(STAMP)
+	$(BIN)/python -m bench --out $(RESULTS)/bench
+
+verify: $(STAMP)
+	$(BIN)/python -m bench.verify --out $(RESULTS)/verify
+
+clean:
+	rm -rf $(RESULTS) .ropefem-cache .pytest_cache

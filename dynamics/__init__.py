@@ -1,0 +1,1 @@
+"""Stage 1: rigid multibody model of a dragline front end (Kane's method) -> rope-load history."""

@@ -1,0 +1,86 @@
+"""Case-file tables read by the geometry stage: ``[strand]``, ``[placement]``, ``[mesh]``.
+
+All lengths in metres, angles in radians.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from ropefem.schema import REQUIRED, Bool, CaseError, Int, Num, Section, Str, Table
+
+LAYER = Section({
+    "n_wires": Int(ge=1, le=200, doc="wires in the layer"),
+    "wire_diameter_m": Num("m", ge=1e-4, le=0.05, doc="wire diameter"),
+    "lay_length_m": Num("m", gt=0.0, le=100.0, doc="lay length (pitch) of the layer's helices"),
+    "direction": Str(choices=("S", "Z"), doc="lay direction: Z right-hand helix, S left-hand"),
+    "radial_gap_m": Num("m", default=0.0, ge=0.0, le=0.01,
+                        doc="extra radial gap to the layer below (0 = resting on it)"),
+    "phase_rad": Num("rad", default=0.0, ge=-6.2832, le=6.2832, doc="angular position of wire 0 at z = 0"),
+}, doc="one layer of helical wires, listed from the core outwards")
+
+STRAND = Section({
+    "construction": Str(doc="label, e.g. '1x6' or '1x6x12x18'"),
+    "core_diameter_m": Num("m", ge=1e-4, le=0.05, doc="centre (king) wire diameter"),
+    "layers": Table(LAYER, min_len=1, max_len=10, doc="helical layers, innermost first"),
+    "source": Str(default="", doc="where the construction comes from"),
+}, doc="the strand construction")
+
+PLACEMENT = Section({
+    "kind": Str(choices=("straight", "sheave"), doc="straight strand or strand bent over a sheave"),
+    "length_m": Num("m", default=None, gt=0.0, le=10.0, doc="straight: strand length"),
+    "sheave_pitch_diameter_m": Num("m", default=None, gt=0.0, le=20.0,
+                                   doc="sheave: pitch diameter D (to the strand centreline)"),
+    "groove_radius_m": Num("m", default=None, gt=0.0, le=1.0,
+                           doc="sheave: groove radius (default 1.08 x strand radius)"),
+    "wrap_angle_rad": Num("rad", default=None, gt=0.0, le=3.1416, doc="sheave: wrap angle"),
+    "tangent_length_m": Num("m", default=None, ge=0.0, le=10.0,
+                            doc="sheave: straight length on each side of the wrap"),
+    "sheave_margin_rad": Num("rad", default=0.1, ge=0.0, le=1.0,
+                             doc="sheave: extra sector beyond the wrap on each side"),
+    "sheave_bore_diameter_m": Num("m", default=None, gt=0.0,
+                                  doc="sheave: bore (fixed face) diameter; default D - 4 x strand diameter"),
+}, doc="where the strand sits")
+
+MESH = Section({
+    "elements_per_diameter": Num("", default=6.0, ge=1.0, le=60.0,
+                                 doc="target tetrahedra across the smallest wire diameter"),
+    "contact_refinement": Num("", default=1.0, gt=0.05, le=1.0,
+                              doc="size factor near contact lines (1 = no refinement)"),
+    "sheave_size_factor": Num("", default=4.0, ge=1.0, le=50.0,
+                              doc="sheave element size / wire element size"),
+    "algorithm": Str(default="hxt", choices=("hxt", "delaunay"), doc="gmsh 3-D algorithm"),
+    "optimize": Bool(default=True, doc="run gmsh's tetrahedron optimiser"),
+}, default={}, doc="mesh settings")
+
+
+def strand_radius(strand: dict[str, Any]) -> float:
+    """Outer radius of the strand (m), layers stacked radially."""
+    r = strand["core_diameter_m"] / 2
+    for layer in strand["layers"]:
+        r += layer["radial_gap_m"] + layer["wire_diameter_m"]
+    return r
+
+
+def check(case: dict[str, Any]) -> None:
+    """Cross-field checks of the geometry tables (per-layer clearance is checked in construction)."""
+    pl = case["placement"]
+    if pl["kind"] == "straight":
+        if pl["length_m"] is None:
+            raise CaseError("placement.length_m", None, "> 0 (m) for a straight strand", "missing key")
+        for key in ("sheave_pitch_diameter_m", "groove_radius_m", "wrap_angle_rad", "tangent_length_m"):
+            if pl[key] is not None:
+                raise CaseError(f"placement.{key}", pl[key], "only with kind = 'sheave'", "not used")
+        return
+    for key in ("sheave_pitch_diameter_m", "wrap_angle_rad", "tangent_length_m"):
+        if pl[key] is None:
+            raise CaseError(f"placement.{key}", None, "required for kind = 'sheave'", "missing key")
+    if pl["length_m"] is not None:
+        raise CaseError("placement.length_m", pl["length_m"], "only with kind = 'straight'", "not used")
+    rs = strand_radius(case["strand"])
+    d_min = 4 * 2 * rs
+    if pl["sheave_pitch_diameter_m"] < d_min:
+        raise CaseError("placement.sheave_pitch_diameter_m", pl["sheave_pitch_diameter_m"],
+                        f">= {d_min:g} m (4 strand diameters)", "sheave too small for the strand")
+    if pl["groove_radius_m"] is not None and pl["groove_radius_m"] < rs:
+        raise CaseError("placement.groove_radius_m", pl["groove_radius_m"],
+                        f">= strand radius {rs:g} m", "groove narrower than the strand")

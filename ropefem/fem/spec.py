@@ -1,0 +1,41 @@
+"""Case-file tables read by the FE stage: ``[material]``, ``[load]``, ``[contact]``, ``[solver]``."""
+from __future__ import annotations
+
+from typing import Any
+
+from ropefem.schema import Bool, Int, Num, Section, Str
+
+MATERIAL = Section({
+    "youngs_modulus_Pa": Num("Pa", default=200e9, gt=1e9, le=1e12, doc="wire Young's modulus"),
+    "poisson_ratio": Num("", default=0.3, ge=0.0, lt=0.5, doc="wire Poisson's ratio"),
+    "yield_strength_Pa": Num("Pa", default=1.5e9, gt=0.0, le=5e9, doc="wire 0.2 % proof stress"),
+    "tensile_strength_Pa": Num("Pa", default=1.77e9, gt=0.0, le=5e9, doc="wire tensile strength (grade)"),
+    "density_kg_m3": Num("kg/m^3", default=7850.0, gt=0.0, le=30000.0, doc="wire density"),
+    "sheave_youngs_modulus_Pa": Num("Pa", default=200e9, gt=1e9, le=1e12, doc="sheave Young's modulus"),
+    "sheave_poisson_ratio": Num("", default=0.3, ge=0.0, lt=0.5, doc="sheave Poisson's ratio"),
+}, default={}, doc="linear elastic materials")
+
+LOAD = Section({
+    "axial_force_N": Num("N", default=None, ge=0.0, le=1e8, doc="axial tension on the loaded end"),
+    "axial_displacement_m": Num("m", default=None, doc="prescribed axial end displacement (instead of force)"),
+    "end_rotation": Str(default="fixed", choices=("fixed", "free"), doc="loaded end: rotation fixed or free"),
+    "gravity": Bool(default=False, doc="include self weight"),
+}, default={}, doc="loads and supports")
+
+CONTACT = Section({
+    "friction": Bool(default=False, doc="Coulomb friction (regularised stick-slip)"),
+    "mu_wire_wire": Num("", default=0.12, ge=0.0, le=1.0, doc="wire-wire friction coefficient"),
+    "mu_wire_sheave": Num("", default=0.25, ge=0.0, le=1.0, doc="wire-sheave friction coefficient"),
+    "penalty_factor": Num("", default=10.0, gt=0.0, le=1e4, doc="penalty stiffness = factor x E / h"),
+}, default={}, doc="contact")
+
+SOLVER = Section({
+    "order": Int(default=2, ge=1, le=2, doc="displacement order: 2 = P2 (default), 1 = P1"),
+    "linear_solver": Str(default="auto", choices=("auto", "direct", "amg-cg"), doc="linear solver"),
+    "rtol": Num("", default=1e-8, gt=0.0, lt=1.0, doc="linear solver relative tolerance"),
+    "max_newton_iterations": Int(default=30, ge=1, le=500, doc="contact Newton iteration limit"),
+}, default={}, doc="solver settings")
+
+
+def check(case: dict[str, Any]) -> None:
+    return None

@@ -1,0 +1,64 @@
+"""Atomic file output: a reader never sees a half-written file.
+
+Everything the tool writes goes through these helpers: the data lands in a temporary file
+in the destination folder and is then renamed over the target (``os.replace`` is atomic on
+POSIX within one filesystem).
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+__all__ = ["atomic_path", "write_text", "write_json", "canonical_json"]
+
+
+@contextmanager
+def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside ``target``; rename it onto ``target`` on success.
+
+    ``suffix`` defaults to the target's own suffix, so writers that pick a format from
+    the extension (meshio, gmsh, pyvista, matplotlib) keep working.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix if suffix is not None else target.suffix,
+                               dir=target.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def write_text(target: str | os.PathLike, text: str) -> Path:
+    with atomic_path(target) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(target)
+
+
+def canonical_json(obj: Any) -> str:
+    """Deterministic JSON: sorted keys, fixed float formatting, trailing newline."""
+    return json.dumps(obj, sort_keys=True, indent=2, allow_nan=False, default=_default) + "\n"
+
+
+def _default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return obj.as_posix()
+    raise TypeError(f"cannot serialise {type(obj).__name__} to JSON")
+
+
+def write_json(target: str | os.PathLike, obj: Any) -> Path:
+    return write_text(target, canonical_json(obj))
