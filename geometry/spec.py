@@ -39,6 +39,8 @@ PLACEMENT = Section({
                              doc="sheave: extra sector beyond the wrap on each side"),
     "sheave_bore_diameter_m": Num("m", default=None, gt=0.0,
                                   doc="sheave: bore (fixed face) diameter; default D - 4 x strand diameter"),
+    "groove_gap_m": Num("m", default=0.0, ge=0.0, le=0.01,
+                        doc="sheave: gap between the groove bottom and the strand envelope (0 = resting)"),
 }, doc="where the strand sits")
 
 MESH = Section({
@@ -48,6 +50,11 @@ MESH = Section({
                               doc="size factor near contact lines (1 = no refinement)"),
     "sheave_size_factor": Num("", default=4.0, ge=1.0, le=50.0,
                               doc="sheave element size / wire element size"),
+    "sheave_groove_size_factor": Num("", default=2.0, ge=0.2, le=50.0,
+                                     doc="sheave element size on the groove / wire element size"),
+    "curvature_elements": Int(default=0, ge=0, le=100,
+                              doc="gmsh MeshSizeFromCurvature: elements per 2 pi of surface curvature (0 = off)"),
+    "points_per_turn": Int(default=24, ge=8, le=200, doc="helix points per lay length for the B-spline paths"),
     "algorithm": Str(default="hxt", choices=("hxt", "delaunay"), doc="gmsh 3-D algorithm"),
     "optimize": Bool(default=True, doc="run gmsh's tetrahedron optimiser"),
 }, default={}, doc="mesh settings")
@@ -62,7 +69,10 @@ def strand_radius(strand: dict[str, Any]) -> float:
 
 
 def check(case: dict[str, Any]) -> None:
-    """Cross-field checks of the geometry tables (per-layer clearance is checked in construction)."""
+    """Cross-field checks of the geometry tables, including the exact in-layer clearance."""
+    from .construction import Construction
+
+    Construction.from_strand(case["strand"], check=True)
     pl = case["placement"]
     if pl["kind"] == "straight":
         if pl["length_m"] is None:

@@ -11,7 +11,7 @@ from typing import Any, Iterable
 
 from tqdm.auto import tqdm
 
-__all__ = ["quiet", "set_quiet", "progress", "status"]
+__all__ = ["quiet", "set_quiet", "progress", "status", "stage"]
 
 
 def quiet() -> bool:
@@ -33,3 +33,30 @@ def status(message: str) -> None:
     """One line of status on stderr (silent in quiet mode)."""
     if not quiet():
         print(message, file=sys.stderr, flush=True)
+
+
+class stage:
+    """Context manager timing one pipeline stage: ``with stage("mesh", 2, 5) as s: ...``.
+
+    Prints ``[2/5] mesh ...`` on entry and ``[2/5] mesh done in 1.2 s`` on exit (silent in
+    quiet mode); ``s.seconds`` holds the wall time (s) afterwards.
+    """
+
+    def __init__(self, name: str, index: int | None = None, total: int | None = None) -> None:
+        self.name = name
+        self.prefix = f"[{index}/{total}] " if index is not None and total is not None else ""
+        self.seconds = 0.0
+
+    def __enter__(self) -> "stage":
+        import time
+
+        self._t0 = time.perf_counter()
+        status(f"{self.prefix}{self.name} ...")
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        import time
+
+        self.seconds = time.perf_counter() - self._t0
+        if exc_type is None:
+            status(f"{self.prefix}{self.name} done in {self.seconds:.1f} s")

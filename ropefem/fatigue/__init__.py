@@ -1,1 +1,12 @@
-"""Stage 4: load similitude, load-to-stress transfer, rainflow, S-N, SIF, Paris, rope life."""
+"""Stage 4: load similitude, load-to-stress transfer, rainflow, S-N, SIF, Paris, rope life.
+
+Public API (INTERFACES.md)::
+
+    load_levels(case, history) -> list[float]                 # model-strand tensions (N) to solve at
+    assess(case, history, solutions, progress=True) -> FatigueReport
+    FatigueReport.data / FatigueReport.write(out_dir)
+"""
+from .report import FatigueReport, assess
+from .transfer import StressTransfer, load_levels, model_tension_history
+
+__all__ = ["load_levels", "assess", "FatigueReport", "StressTransfer", "model_tension_history"]

@@ -17,7 +17,7 @@ MATERIAL = Section({
 
 LOAD = Section({
     "axial_force_N": Num("N", default=None, ge=0.0, le=1e8, doc="axial tension on the loaded end"),
-    "axial_displacement_m": Num("m", default=None, doc="prescribed axial end displacement (instead of force)"),
+    "axial_displacement_m": Num("m", default=None, ge=0.0, le=0.1, doc="prescribed axial end displacement (instead of force)"),
     "end_rotation": Str(default="fixed", choices=("fixed", "free"), doc="loaded end: rotation fixed or free"),
     "gravity": Bool(default=False, doc="include self weight"),
 }, default={}, doc="loads and supports")
@@ -27,15 +27,31 @@ CONTACT = Section({
     "mu_wire_wire": Num("", default=0.12, ge=0.0, le=1.0, doc="wire-wire friction coefficient"),
     "mu_wire_sheave": Num("", default=0.25, ge=0.0, le=1.0, doc="wire-sheave friction coefficient"),
     "penalty_factor": Num("", default=10.0, gt=0.0, le=1e4, doc="penalty stiffness = factor x E / h"),
-}, default={}, doc="contact")
+    "search_distance_m": Num("m", default=None, gt=0.0, le=0.01,
+                             doc="contact search distance (default half the mean surface element size)"),
+    "curvature_correction": Bool(default=True,
+                                 doc="measure initial gaps between quadratic surface reconstructions (removes facet sag)"),
+}, default={}, doc="contact (frictionless Gauss-point-to-surface penalty)")
 
 SOLVER = Section({
     "order": Int(default=2, ge=1, le=2, doc="displacement order: 2 = P2 (default), 1 = P1"),
     "linear_solver": Str(default="auto", choices=("auto", "direct", "amg-cg"), doc="linear solver"),
     "rtol": Num("", default=1e-8, gt=0.0, lt=1.0, doc="linear solver relative tolerance"),
     "max_newton_iterations": Int(default=30, ge=1, le=500, doc="contact Newton iteration limit"),
+    "newton_rtol": Num("", default=1e-6, gt=0.0, lt=1.0, doc="contact Newton relative residual tolerance"),
 }, default={}, doc="solver settings")
 
 
 def check(case: dict[str, Any]) -> None:
-    return None
+    """Cross-field checks of the FE tables."""
+    from ropefem.schema import CaseError
+
+    ld, ct, mat = case["load"], case["contact"], case["material"]
+    if ld["axial_force_N"] is not None and ld["axial_displacement_m"] is not None:
+        raise CaseError("load.axial_displacement_m", ld["axial_displacement_m"],
+                        "only one of load.axial_force_N / load.axial_displacement_m", "conflicting loads")
+    if ct["friction"]:
+        raise CaseError("contact.friction", True, "false (Coulomb friction is not implemented yet)", "not implemented")
+    if mat["yield_strength_Pa"] > mat["tensile_strength_Pa"]:
+        raise CaseError("material.yield_strength_Pa", mat["yield_strength_Pa"],
+                        f"<= material.tensile_strength_Pa ({mat['tensile_strength_Pa']:g} Pa)", "yield above tensile strength")

@@ -1,0 +1,540 @@
+"""Parameter sweeps on dask.distributed: resumable, atomic, never losing a case.
+
+A batch file (TOML) names a base case and sweeps over its keys; the cartesian product of the
+sweeps is the list of cases::
+
+    name = "dd-sweep"
+    base_case = "../cases/1x6-sheave.toml"     # relative to this file
+    stages = "full"                            # or "solve": mesh + one solve at load.axial_force_N
+    [sweep]
+    "placement.sheave_pitch_diameter_m" = [0.4, 0.632, 1.0]
+    "load.axial_force_N" = [2.0e4, 4.0e4]
+    "strand.layers[0].lay_length_m" = [0.1, 0.2]   # an array-of-tables entry by index
+
+Every expanded case is validated before anything runs (one-line error, exit 2).  Each case
+gets a content-hash id (:func:`ropefem.pipeline.case_key`) and its own output folder
+``OUT/cases/<id>/`` — the same layout as ``ropefem run`` — assembled under a temporary name and
+renamed into place when complete, so a folder with ``results.json`` is a finished case and a
+re-run skips it (checked before submitting and again inside the task).  ``OUT/manifest.jsonl``
+is an append-only log: workers add a ``start`` line per attempt, the client adds ``done`` /
+``failed`` with timing and the error.  Exceptions and worker crashes are retried (dask
+``retries`` and the scheduler's ``allowed-failures``), then recorded as failed.  Cases that
+differ only in the load share one mesh through the pipeline's content-hash cache (one
+worker meshes under a file lock, the others wait and reuse it).
+
+``OUT`` (and the cache) must be on a filesystem every worker sees: the workers write there.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import itertools
+import json
+import math
+import os
+import re
+import shutil
+import socket
+import sys
+import time
+import traceback
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+
+from .case import read_toml, strand_case_spec
+from .io import atomic_path, write_json, write_text
+from .schema import Bool, CaseError, Int, Section, Str, Table, validate
+
+__all__ = ["Batch", "BATCH_SPEC", "load_batch", "set_key", "execute_case", "run_batch", "case_status",
+           "write_summary", "read_manifest"]
+
+BATCH_SPEC = Section({
+    "name": Str(doc="batch name"),
+    "description": Str(default="", doc="free text"),
+    "base_case": Str(doc="strand case file the sweeps modify, relative to the batch file"),
+    "stages": Str(default="full", choices=("full", "solve"),
+                  doc="full pipeline, or mesh + one solve at load.axial_force_N"),
+    "render": Bool(default=False, doc="write the PNG renders of every case"),
+    "retries": Int(default=2, ge=0, le=10, doc="extra attempts for a case that raises or crashes its worker"),
+    "sweep": Section({}, doc="dotted case key -> list of values (cartesian product)"),
+}, doc="batch file")
+
+MAX_CASES = 100_000
+_KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+@dataclass
+class Batch:
+    name: str
+    path: Path
+    base_case: Path
+    stages: str
+    render: bool
+    retries: int
+    sweep: dict[str, list[Any]]
+    cases: list[dict[str, Any]] = field(default_factory=list)     # validated case dicts
+    params: list[dict[str, Any]] = field(default_factory=list)    # the swept values of each
+    ids: list[str] = field(default_factory=list)
+
+
+def _parse_key(key: str) -> list[tuple[str, int | None]]:
+    parts = []
+    for token in key.split("."):
+        m = _KEY_RE.match(token)
+        if not m:
+            raise CaseError(f"sweep.{key}", key, "a dotted case key such as 'load.axial_force_N' "
+                            "or 'strand.layers[0].lay_length_m'", "malformed key")
+        parts.append((m.group(1), int(m.group(2)) if m.group(2) is not None else None))
+    return parts
+
+
+def _check_key(key: str) -> list[tuple[str, int | None]]:
+    """Resolve ``key`` against the strand case spec (unknown keys are errors)."""
+    parts = _parse_key(key)
+    spec: Any = strand_case_spec()
+    for i, (name, index) in enumerate(parts):
+        fields = spec.fields if isinstance(spec, Section) else {}
+        if name not in fields:
+            raise CaseError(f"sweep.{key}", name, "keys " + ", ".join(fields), "unknown case key")
+        spec = fields[name]
+        if isinstance(spec, Table):
+            if index is None:
+                raise CaseError(f"sweep.{key}", name, f"{name}[index]", "array of tables needs an index")
+            spec = spec.item
+        elif index is not None:
+            raise CaseError(f"sweep.{key}", f"{name}[{index}]", name, "not an array of tables")
+    if isinstance(spec, (Section, Table)):
+        raise CaseError(f"sweep.{key}", key, "a key holding a value, not a table", "not a value")
+    return parts
+
+
+def set_key(data: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
+    """A deep copy of the raw case ``data`` with dotted ``key`` set to ``value``."""
+    out = copy.deepcopy(data)
+    node: Any = out
+    parts = _parse_key(key)
+    for depth, (name, index) in enumerate(parts):
+        last = depth == len(parts) - 1
+        if index is not None:
+            seq = node.get(name)
+            if not isinstance(seq, list) or index >= len(seq):
+                have = len(seq) if isinstance(seq, list) else 0
+                raise CaseError(f"sweep.{key}", index, f"an index below {have}", "no such entry in the base case")
+            node = seq[index]
+            if last:
+                raise CaseError(f"sweep.{key}", key, "a key holding a value", "not a value")
+            continue
+        if last:
+            node[name] = value
+        else:
+            node = node.setdefault(name, {})
+            if not isinstance(node, dict):
+                raise CaseError(f"sweep.{key}", node, "a table", "not a table in the base case")
+    return out
+
+
+def _check_values(key: str, values: Any) -> list[Any]:
+    if not isinstance(values, list) or not values:
+        raise CaseError(f"sweep.{key}", values, "a non-empty list of values", "expected a list")
+    for v in values:
+        if isinstance(v, (dict, list)):
+            raise CaseError(f"sweep.{key}", v, "numbers, strings or booleans", "not a scalar")
+    return values
+
+
+def load_batch(path: str | Path) -> Batch:
+    """Read a batch file, expand and validate every case (nothing is written)."""
+    from .case import _cross_checks  # the same cross-field checks as load_case
+    from .pipeline import case_key, has_duty_cycle, load_source
+
+    path = Path(path)
+    raw = read_toml(path)
+    sweep_raw = raw.get("sweep", {})
+    if not isinstance(sweep_raw, dict):
+        raise CaseError("sweep", sweep_raw, "a table of key = [values]", "expected a table")
+    head = validate(BATCH_SPEC, {k: v for k, v in raw.items() if k != "sweep"} | {"sweep": {}})
+    base = Path(head["base_case"])
+    base = base if base.is_absolute() else path.resolve().parent / base
+    if not base.is_file():
+        raise CaseError("base_case", head["base_case"], "an existing case file relative to the batch file",
+                        "no such file")
+    base_raw = read_toml(base)
+    sweep: dict[str, list[Any]] = {}
+    for key, values in sweep_raw.items():
+        _check_key(key)
+        sweep[key] = _check_values(key, values)
+    n = math.prod(len(v) for v in sweep.values()) if sweep else 1
+    if n > MAX_CASES:
+        raise CaseError("sweep", f"{n} cases", f"at most {MAX_CASES} cases", "sweep too large")
+    batch = Batch(name=head["name"], path=path.resolve(), base_case=base.resolve(), stages=head["stages"],
+                  render=head["render"], retries=head["retries"], sweep=sweep)
+    keys = list(sweep)
+    sources: dict[tuple, dict[str, Any] | None] = {}
+    for i, combo in enumerate(itertools.product(*(sweep[k] for k in keys))):
+        data = base_raw
+        params = dict(zip(keys, combo))
+        for k, v in params.items():
+            data = set_key(data, k, v)
+        try:
+            case = validate(strand_case_spec(), data)
+            case["_path"] = str(batch.base_case)
+            _cross_checks(case)
+            source = None
+            if batch.stages == "full" and has_duty_cycle(case):
+                dc = case["duty_cycle"]
+                ref = (dc["machine_case"], dc.get("loads_csv"))
+                if ref not in sources:
+                    sources[ref] = load_source(case)
+                source = sources[ref]
+        except CaseError as exc:
+            where = f"sweep case {i}" if params else "base case"
+            raise CaseError(f"{exc.path} ({where}: {_params_text(params)})" if params else exc.path,
+                            exc.value, exc.allowed, exc.problem) from None
+        batch.cases.append(case)
+        batch.params.append(params)
+        batch.ids.append(case_key(case, source, batch.stages))
+    return batch
+
+
+def _params_text(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in params.items())
+
+
+# ----------------------------------------------------------------------------- the task
+
+def _manifest_append(path: Path, record: dict[str, Any]) -> None:
+    """One JSON line, appended with a single write under an exclusive lock."""
+    import fcntl
+
+    line = (json.dumps(record, sort_keys=True, default=str) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        os.write(fd, line)
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
+@contextmanager
+def _quiet() -> Iterator[None]:
+    old = os.environ.get("ROPEFEM_QUIET")
+    os.environ["ROPEFEM_QUIET"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("ROPEFEM_QUIET", None)
+        else:
+            os.environ["ROPEFEM_QUIET"] = old
+
+
+def execute_case(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one batch case (on a worker).  ``task``: id, case, out_root, cache_dir, stages, render.
+
+    Skips a case whose result already exists; otherwise logs a ``start`` line and runs the
+    pipeline into ``out_root/cases/<id>`` (published atomically).  Exceptions propagate, so
+    dask retries them.
+    """
+    from .pipeline import run_case
+
+    out_root = Path(task["out_root"])
+    final = out_root / "cases" / task["id"]
+    if (final / "results.json").is_file():
+        return {"id": task["id"], "skipped": True, "time_s": 0.0}
+    _manifest_append(out_root / "manifest.jsonl", {"event": "start", "id": task["id"], "pid": os.getpid(),
+                                                   "host": socket.gethostname(), "t": time.time()})
+    t0 = time.perf_counter()
+    with _quiet():
+        run_case(task["case"], final, stages=task["stages"], cache_dir=task["cache_dir"],
+                 render=task["render"], report=True, progress=False)
+    return {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "pid": os.getpid()}
+
+
+# ----------------------------------------------------------------------------- status, summary
+
+def read_manifest(out_root: Path) -> list[dict[str, Any]]:
+    path = Path(out_root) / "manifest.jsonl"
+    if not path.is_file():
+        return []
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut by a kill: ignore it
+            continue
+    return records
+
+
+def case_status(out_root: Path, ids: Sequence[str]) -> dict[str, str]:
+    """done (results on disk) / failed (last attempt failed) / pending, per case id."""
+    last: dict[str, str] = {}
+    for rec in read_manifest(out_root):
+        if rec.get("event") in ("done", "failed"):
+            last[rec["id"]] = rec["event"]
+    out = {}
+    for cid in ids:
+        if (Path(out_root) / "cases" / cid / "results.json").is_file():
+            out[cid] = "done"
+        else:
+            out[cid] = "failed" if last.get(cid) == "failed" else "pending"
+    return out
+
+
+def _strand_diameter_m(case: dict[str, Any]) -> float:
+    from geometry.spec import strand_radius
+
+    return 2.0 * strand_radius(case["strand"])
+
+
+def _row(batch: Batch, i: int, status: str, out_root: Path) -> dict[str, Any]:
+    cid, case = batch.ids[i], batch.cases[i]
+    row: dict[str, Any] = {"id": cid, "status": status, **batch.params[i]}
+    pl = case["placement"]
+    row["D_over_d"] = (pl["sheave_pitch_diameter_m"] / _strand_diameter_m(case)
+                       if pl["kind"] == "sheave" else None)
+    res_path = out_root / "cases" / cid / "results.json"
+    if status == "done" and res_path.is_file():
+        res = json.loads(res_path.read_text())
+        levels = res.get("levels") or []
+        top = max(levels, key=lambda lv: lv["axial_force_N"] or 0.0) if levels else {}
+        row.update({"axial_force_N": top.get("axial_force_N"), "max_von_mises_Pa": top.get("max_von_mises_Pa"),
+                    "max_principal_Pa": top.get("max_principal_Pa"),
+                    "converged": all(bool(lv.get("converged")) for lv in levels) if levels else None,
+                    "newton_iterations": top.get("newton_iterations"),
+                    "flags": "; ".join(res.get("flags") or [])})
+        fat = res.get("fatigue") or {}
+        summ = fat.get("summary", {}) if isinstance(fat.get("summary"), dict) else {}
+        for k in sorted(summ):
+            if isinstance(summ[k], (int, float)) and not isinstance(summ[k], bool):
+                row[f"fatigue.{k}"] = summ[k]
+    return row
+
+
+def write_summary(batch: Batch, out_root: Path) -> tuple[Path, list[Path]]:
+    """``summary.csv`` (one row per case, in expansion order) and plots of the peak von Mises
+    against each swept number (and against D/d when the sheave diameter is swept)."""
+    status = case_status(out_root, batch.ids)
+    rows = [_row(batch, i, status[cid], out_root) for i, cid in enumerate(batch.ids)]
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else (repr(r[k]) if isinstance(r[k], float) else r[k])) for k in cols})
+    csv_path = write_text(out_root / "summary.csv", buf.getvalue())
+    return csv_path, _plots(batch, rows, out_root / "plots")
+
+
+def _plots(batch: Batch, rows: list[dict[str, Any]], folder: Path) -> list[Path]:
+    done = [r for r in rows if r["status"] == "done" and r.get("max_von_mises_Pa") is not None]
+    xs: list[tuple[str, str]] = []
+    for key, values in batch.sweep.items():
+        if len(set(values)) > 1 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            xs.append((key, key))
+    if "placement.sheave_pitch_diameter_m" in batch.sweep and any(r["D_over_d"] for r in done):
+        xs.append(("D_over_d", "D/d (d = strand diameter)"))
+    if not done or not xs:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for col, label in xs:
+        others = [k for k in batch.sweep if k != col and not (col == "D_over_d" and k == "placement.sheave_pitch_diameter_m")]
+        groups: dict[tuple, list[dict[str, Any]]] = {}
+        for r in done:
+            groups.setdefault(tuple(r[k] for k in others), []).append(r)
+        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
+        for gkey, grp in sorted(groups.items(), key=lambda kv: repr(kv[0])):
+            grp = sorted(grp, key=lambda r: r[col])
+            lab = ", ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                            for k, v in zip(others, gkey)) or None
+            ax.plot([r[col] for r in grp], [r["max_von_mises_Pa"] / 1e6 for r in grp], "o-", label=lab)
+        ax.set_xlabel(label)
+        ax.set_ylabel("peak von Mises at top load (MPa)")
+        ax.set_title(f"{batch.name}: peak von Mises against {label}")
+        ax.grid(alpha=0.3)
+        if len(groups) > 1:
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        safe = re.sub(r"[^A-Za-z0-9_]+", "_", col).strip("_")
+        path = folder / f"von_mises_vs_{safe}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, metadata={"Software": None})
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+# ----------------------------------------------------------------------------- driver
+
+@contextmanager
+def _batch_lock(out_root: Path) -> Iterator[None]:
+    import fcntl
+
+    fh = open(out_root / ".batch.lock", "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise CaseError("--out", str(out_root), "a folder no other ropefem batch is using",
+                        "another batch is running on this output folder") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def _clean_stale(out_root: Path) -> None:
+    """Remove half-built case folders a killed run left behind (never a published one)."""
+    cases = out_root / "cases"
+    if cases.is_dir():
+        for p in cases.iterdir():
+            if p.name.startswith(".") and (".tmp-" in p.name or ".old-" in p.name) and p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+
+
+@dataclass
+class BatchResult:
+    status: dict[str, str]
+    ran: list[str]
+    skipped: list[str]
+    failed: dict[str, str]
+    summary_csv: Path
+    plots: list[Path]
+    wall_s: float
+
+
+def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int) -> tuple[Any, Any]:
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler, timeout="30s"), None
+    # a crashed worker counts as a failure of the task it ran: retry it `retries` times, then
+    # report it (KilledWorker) instead of poisoning the whole batch
+    # worker-saturation 1.0: a worker holds only the case it runs, so a crash blames that case alone
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries,
+                          "distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.worker.daemon": False, "distributed.logging.distributed": "error"}):
+        import warnings
+
+        with warnings.catch_warnings():  # "port 8787 in use" of the scheduler's loopback health server
+            warnings.simplefilter("ignore", UserWarning)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address="127.0.0.1:8787" if dashboard else None, silence_logs=40)
+        return Client(cluster), cluster
+
+
+def _task_error(fut: Any, res: Any) -> BaseException:
+    """The exception of a failed future, with a clear message for a worker that kept dying."""
+    from distributed import KilledWorker
+
+    exc = res[1] if isinstance(res, tuple) and len(res) == 3 else res
+    if not isinstance(exc, BaseException):
+        try:
+            exc = fut.exception()
+        except Exception as other:  # noqa: BLE001
+            exc = other
+    if isinstance(exc, KilledWorker):
+        return RuntimeError("the worker process died on every attempt (a crash: segfault, out of memory, "
+                            "os._exit); see the worker logs")
+    return exc
+
+
+def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = None, workers: int = 2,
+              dashboard: bool = False, cache_dir: str | Path | None = None, progress: bool = True) -> BatchResult:
+    """Run every unfinished case of ``batch`` into ``out_root``; ``workers=0`` runs serially
+    in this process (no dask)."""
+    from .cache import cache_root
+    from .pipeline import check_stages
+    from .progress import progress as bar
+    from .progress import status as say
+
+    t0 = time.perf_counter()
+    for case in batch.cases[:1]:
+        check_stages(case, batch.stages)
+    out_root = Path(out_root).resolve()
+    cache = Path(cache_dir).resolve() if cache_dir is not None else cache_root().resolve()
+    out_root.mkdir(parents=True, exist_ok=True)
+    with _batch_lock(out_root):
+        _clean_stale(out_root)
+        write_json(out_root / "batch.json", {
+            "name": batch.name, "base_case": batch.base_case.name, "stages": batch.stages,
+            "sweep": batch.sweep, "cases": [{"id": cid, "params": p, "dir": f"cases/{cid}"}
+                                            for cid, p in zip(batch.ids, batch.params)]})
+        status = case_status(out_root, batch.ids)
+        seen: set[str] = set()
+        pending = []
+        for i, cid in enumerate(batch.ids):
+            if status[cid] != "done" and cid not in seen:   # identical cases collapse to one id
+                seen.add(cid)
+                pending.append(i)
+        skipped = [cid for cid in batch.ids if status[cid] == "done"]
+        manifest = out_root / "manifest.jsonl"
+        _manifest_append(manifest, {"event": "batch", "name": batch.name, "n_cases": len(batch.ids),
+                                    "n_pending": len(pending), "pid": os.getpid(), "t": time.time()})
+        say(f"batch {batch.name}: {len(batch.ids)} cases, {len(set(batch.ids)) - len(pending)} finished before, "
+            f"{len(pending)} to run")
+        tasks = [{"id": batch.ids[i], "case": batch.cases[i], "out_root": str(out_root), "cache_dir": str(cache),
+                  "stages": batch.stages, "render": batch.render} for i in pending]
+        ran: list[str] = []
+        failed: dict[str, str] = {}
+
+        def record(cid: str, result: Any, error: BaseException | None) -> None:
+            if error is None:
+                if not result.get("skipped"):
+                    ran.append(cid)
+                _manifest_append(manifest, {"event": "done", "id": cid, "time_s": result.get("time_s"),
+                                            "skipped": bool(result.get("skipped")), "t": time.time()})
+            else:
+                msg = f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"
+                failed[cid] = msg
+                _manifest_append(manifest, {"event": "failed", "id": cid, "error": msg, "t": time.time(),
+                                            "traceback": "".join(traceback.format_exception(error))[-4000:]})
+
+        with bar(total=len(tasks), desc=f"batch {batch.name}", unit="case") as pbar:
+            if tasks and workers == 0:
+                for task in tasks:
+                    for attempt in range(batch.retries + 1):
+                        try:
+                            record(task["id"], execute_case(task), None)
+                            break
+                        except Exception as exc:  # noqa: BLE001 - recorded, never lost
+                            if attempt == batch.retries:
+                                record(task["id"], None, exc)
+                    pbar.update(1)
+            elif tasks:
+                from distributed import as_completed
+
+                client, cluster = _client(scheduler, workers, dashboard, batch.retries)
+                try:
+                    futs = client.map(execute_case, tasks, key=[f"ropefem-case-{t['id']}" for t in tasks],
+                                      retries=batch.retries, pure=False)
+                    ids = {f.key: t["id"] for f, t in zip(futs, tasks)}
+                    for fut, res in as_completed(futs, with_results=True, raise_errors=False):
+                        cid = ids[fut.key]
+                        if fut.status == "error":
+                            record(cid, None, _task_error(fut, res))
+                        else:
+                            record(cid, res, None)
+                        fut.release()   # its result is on disk: a later worker loss must not recompute it
+                        pbar.update(1)
+                finally:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+        csv_path, plots = write_summary(batch, out_root)
+    final = case_status(out_root, batch.ids)
+    return BatchResult(status=final, ran=ran, skipped=skipped, failed=failed, summary_csv=csv_path,
+                       plots=plots, wall_s=time.perf_counter() - t0)

@@ -1,0 +1,79 @@
+"""``ropefem fatigue CASE.toml --out DIR``: load history + FE at load levels -> fatigue.json, plots.
+
+Order: validate the case and the load source, map the history to the model strand (stops
+if it would break or nominally yield the strand), and only then mesh, solve the FE at the
+load levels and write outputs.  The stages it calls (dynamics, geometry, FE) are imported
+lazily.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("case", help="strand case file (TOML) with [rope], [fatigue], [duty_cycle]")
+    p.add_argument("--out", required=True, help="output folder (fatigue.json, *.png, fe_levels.json)")
+    p.add_argument("--loads", default=None, help="loads.csv load history (overrides [duty_cycle])")
+    p.add_argument("--cache", default=None, help="mesh cache folder (default: $ROPEFEM_CACHE or .ropefem-cache)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
+    from dynamics.history import LoadHistory
+    from ropefem.schema import CaseError
+
+    base = Path(case["_path"]).parent
+    dc = case["duty_cycle"]
+    csv = Path(loads) if loads else (base / dc["loads_csv"] if dc["loads_csv"] else None)
+    if csv is not None:
+        if not csv.is_file():
+            raise CaseError("duty_cycle.loads_csv", str(csv), "an existing loads.csv file", "no such file")
+        try:
+            return LoadHistory.read_csv(csv)
+        except (ValueError, IndexError) as exc:
+            raise CaseError("duty_cycle.loads_csv", str(csv), "a loads.csv written by ropefem dynamics",
+                            f"unreadable load history ({str(exc).splitlines()[0]}):") from None
+    if not dc["machine_case"]:
+        raise CaseError("duty_cycle.machine_case", "", "a machine case file or duty_cycle.loads_csv",
+                        "no load history given:")
+    from ropefem.case import load_machine_case
+    machine = load_machine_case(base / dc["machine_case"])
+    from dynamics import simulate
+    return simulate(machine, progress=show)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ropefem.case import load_case
+    from ropefem.fatigue import assess, load_levels
+    from ropefem.io import write_json
+    from ropefem.progress import set_quiet, status
+
+    if args.quiet:
+        set_quiet(True)
+    show = not args.quiet
+    case = load_case(args.case)
+    history = _history(case, args.loads, show)
+    levels = load_levels(case, history)            # CaseError here stops before any output
+    status(f"fatigue: FE at {len(levels)} model-strand tensions {', '.join(f'{t:.4g}' for t in levels)} N")
+
+    from geometry import build_mesh
+    from ropefem.fem import solve_case
+    cache = Path(args.cache) if args.cache else None
+    mesh = build_mesh(case, cache_dir=cache, progress=show)
+    solutions = {}
+    for t in levels:
+        solutions[t] = solve_case(case, mesh, axial_force_N=t, progress=show).results
+    report = assess(case, history, solutions, progress=show)
+    out = Path(args.out)
+    report.write(out)
+    write_json(out / "fe_levels.json", {f"{t:.1f}": solutions[t] for t in levels})
+    g = report.data["governing"]
+    if g is None:
+        status("fatigue: no wire life reported (elastic hot-spot stresses above yield); see fatigue.json flags")
+    else:
+        life = g["life_duty_cycles"]
+        status(f"fatigue: governing {g['wire']}: life {'infinite' if life is None else f'{life:.4g} duty cycles'}, "
+               f"min safety factor {g['min_safety_factor']}; wrote {out / 'fatigue.json'}")
+    return 0

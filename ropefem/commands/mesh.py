@@ -1,0 +1,36 @@
+"""``ropefem mesh CASE.toml --out DIR``: build and mesh a strand (straight or over a sheave)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("case", help="strand case file (TOML)")
+    p.add_argument("--out", required=True, help="output folder for mesh.msh, mesh.vtu, mesh.json")
+    p.add_argument("--cache", default=None, help="cache folder (default: $ROPEFEM_CACHE or .ropefem-cache)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..case import load_case
+    from ..progress import set_quiet
+
+    if args.quiet:
+        set_quiet(True)
+    case = load_case(args.case)          # validates everything (exit 2) before any output
+    from geometry import build_mesh
+
+    mesh = build_mesh(case, cache_dir=Path(args.cache) if args.cache else None, progress=not args.quiet)
+    out = Path(args.out)
+    mesh.write(out)
+    i = mesh.info
+    vol = i["max_volume_rel_error"] * 100
+    cad = i["max_cad_volume_rel_error"] * 100
+    print(f"{i['case']}: {i['n_wires']} wires{' + sheave' if 'sheave' in i else ''}, "
+          f"{i['n_elements']} tets, {i['n_nodes']} nodes, SICN min {i['quality']['min_sicn']:.3f} "
+          f"mean {i['quality']['mean_sicn']:.3f}")
+    print(f"  min in-layer clearance {i['min_clearance_m'] * 1e6:.2f} um; wire volume error: mesh "
+          f"{vol:.2f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s")
+    print(f"  wrote {out / 'mesh.msh'}, {out / 'mesh.vtu'}, {out / 'mesh.json'}")
+    return 0

@@ -1,0 +1,43 @@
+"""``ropefem run CASE.toml --out DIR``: the whole pipeline for one case, with a report.
+
+Validates everything first (case file, machine case, load similitude): on invalid input it
+prints one line and exits with 2, leaving no output folder.  A stage missing from this build
+stops the run with exit code 3 and a message naming it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("case", help="strand case file (TOML)")
+    p.add_argument("--out", default=None, help="output folder (default results/<case name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or status lines (also ROPEFEM_QUIET=1)")
+    p.add_argument("--cache", default=None, help="artifact cache folder (default $ROPEFEM_CACHE or .ropefem-cache)")
+    p.add_argument("--no-render", action="store_true", help="skip the PNG renders")
+    p.add_argument("--stages", choices=("full", "solve"), default="full",
+                   help="full pipeline (default) or mesh + one solve at load.axial_force_N")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..case import load_case
+    from ..progress import quiet, set_quiet
+    from .. import pipeline
+    from ..report import summary_table
+
+    if args.quiet:
+        set_quiet(True)
+    case = load_case(args.case)
+    out = Path(args.out) if args.out else Path("results") / case["name"]
+    try:
+        prep = pipeline.prepare(case, args.stages, args.cache, progress=not quiet())
+        res = pipeline.run_case(case, out, stages=args.stages, cache_dir=args.cache, render=not args.no_render,
+                                progress=not quiet(), prepared=prep)
+    except pipeline.StageUnavailable as exc:
+        print(f"ropefem run: {exc}", file=sys.stderr)
+        return 3
+    print(summary_table(res.results, yield_Pa=case["material"]["yield_strength_Pa"]))
+    print(f"\nreport: {out / 'report.md'} (and report.html); results: {out / 'results.json'}")
+    return 0

@@ -1,0 +1,109 @@
+"""Load-to-stress transfer: FE hot-spot stresses at a few strand tensions -> stress histories.
+
+The FE is solved at ``load_levels`` model-strand tensions spanning the history (the lowest a
+small fraction of the peak; zero tension is anchored at zero stress, i.e. no residual
+stresses from stranding - an assumption).  Per wire, each stress measure is interpolated in
+tension with a monotone piecewise-cubic Hermite interpolant (PCHIP; Fritsch & Carlson 1980,
+SIAM J. Numer. Anal. 17:238-246): contact makes stress vs tension mildly nonlinear, and PCHIP
+neither overshoots nor creates spurious reversals, so rainflow counts are not polluted.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from ropefem.schema import CaseError
+
+from .similitude import similitude
+
+__all__ = ["load_levels", "model_tension_history", "StressTransfer", "MEASURES"]
+
+#: stress measures taken from FieldSolution.results["wires"][i]
+MEASURES = ("max_principal_Pa", "max_von_mises_Pa", "axial_force_N")
+
+
+def model_tension_history(case: dict[str, Any], history: Any) -> np.ndarray:
+    """Model-strand tension (N) over the history; stops (CaseError) if the strand would break/yield."""
+    rope = case["duty_cycle"]["rope"]
+    t_rope = np.asarray(history.tension(rope), dtype=float)
+    if not np.all(np.isfinite(t_rope)):
+        raise CaseError("duty_cycle", "non-finite tension", "finite rope tensions", "bad load history:")
+    t_rope = np.clip(t_rope, 0.0, None)            # a rope carries no compression: slack = 0 N
+    sim = similitude(case)
+    sim.check(t_rope, where=f"duty_cycle ({rope} rope)")
+    return sim.model_tension(t_rope)
+
+
+def load_levels(case: dict[str, Any], history: Any) -> list[float]:
+    """Model-strand tensions (N) at which to solve the FE, ascending.
+
+    ``n_load_levels`` points from T_lo = max(T_min, f T_max) to T_max (f = ``low_level_fraction``),
+    T_i = T_lo + (T_max - T_lo) u_i^p with u_i equally spaced in [0, 1] and p = 2 for
+    ``level_spacing = 'quadratic'`` (denser where Hertzian contact makes stress ~ T^(1/2) most
+    curved), p = 1 for 'linear'.  Rounded to 0.1 N so cache keys are stable.
+    """
+    t = model_tension_history(case, history)
+    t_max = float(np.max(t))
+    if t_max <= 0:
+        raise CaseError("duty_cycle", t_max, "a history with positive tension", "rope never loaded:")
+    fat = case["fatigue"]
+    lo = max(float(np.min(t)), fat["low_level_fraction"] * t_max)
+    p = 2.0 if fat["level_spacing"] == "quadratic" else 1.0
+    levels = lo + (t_max - lo) * np.linspace(0.0, 1.0, fat["n_load_levels"]) ** p
+    levels[-1] = np.ceil(t_max * 10) / 10          # the top level must cover the peak after rounding
+    out = sorted({round(float(x), 1) for x in levels})
+    return out
+
+
+@dataclass
+class StressTransfer:
+    """Per-wire stress-vs-tension interpolants built from FE results at several tensions."""
+
+    tensions_N: np.ndarray               # solved levels (ascending), without the zero anchor
+    wires: list[dict[str, Any]]          # id, name, layer of each wire (FE order)
+    table: dict[str, np.ndarray]         # measure -> (n_levels, n_wires)
+    anchored_zero: bool
+
+    @classmethod
+    def from_solutions(cls, solutions: Mapping[float, Mapping[str, Any]]) -> "StressTransfer":
+        if len(solutions) < 2:
+            raise ValueError("the load-to-stress transfer needs FE results at >= 2 tensions")
+        keys = sorted(solutions, key=float)
+        ref = solutions[keys[0]]["wires"]
+        wires = [{"id": w.get("id", i), "name": w.get("name", f"wire_{i}"), "layer": w.get("layer", 0)}
+                 for i, w in enumerate(ref)]
+        table = {m: np.zeros((len(keys), len(wires))) for m in MEASURES}
+        for k, key in enumerate(keys):
+            ws = solutions[key]["wires"]
+            if [w.get("name") for w in ws] != [w.get("name") for w in ref]:
+                raise ValueError(f"FE results at {key} N list different wires than at {keys[0]} N")
+            for m in MEASURES:
+                table[m][k] = [float(w.get(m, np.nan)) for w in ws]
+        t = np.asarray([float(k) for k in keys])
+        anchored = t[0] > 0
+        return cls(tensions_N=t, wires=wires, table=table, anchored_zero=bool(anchored))
+
+    def has(self, measure: str) -> bool:
+        """Whether every FE result carries a finite ``measure`` for every wire."""
+        return bool(np.all(np.isfinite(self.table[measure])))
+
+    def _nodes(self, measure: str) -> tuple[np.ndarray, np.ndarray]:
+        t, v = self.tensions_N, self.table[measure]
+        if self.anchored_zero:
+            t = np.r_[0.0, t]
+            v = np.vstack([np.zeros((1, v.shape[1])), v])
+        return t, v
+
+    def __call__(self, measure: str, tension_N: np.ndarray) -> np.ndarray:
+        """Stress (or force) of every wire at ``tension_N``: shape (len(tension_N), n_wires)."""
+        t, v = self._nodes(measure)
+        tension_N = np.asarray(tension_N, dtype=float)
+        if np.any(tension_N > t[-1] * (1 + 1e-9)) or np.any(tension_N < t[0] - 1e-9 * t[-1]):
+            raise ValueError(f"tension outside the solved range [{t[0]:g}, {t[-1]:g}] N: no extrapolation")
+        if np.any(~np.isfinite(v)):
+            raise ValueError(f"FE results lack finite '{measure}' for some wires (required per wire in "
+                             "FieldSolution.results['wires'], INTERFACES.md)")
+        return PchipInterpolator(t, v, axis=0)(np.clip(tension_N, t[0], t[-1]))

@@ -1,0 +1,313 @@
+"""Fast isotropic linear-elastic stiffness assembly for scikit-fem vector bases on affine tets.
+
+``elasticity_matrix(basis, E, nu)`` returns exactly the matrix of
+``skfem.asm(skfem.models.elasticity.linear_elasticity(lam, mu), basis)`` (to round-off), with
+per-element Young's modulus and Poisson's ratio, but
+
+* element kernels are vectorised over chunks of elements (batched matmul, float64),
+* quadrature is the lowest exact order for affine tets (1 point for P1, 4 points for P2:
+  the integrand grad(phi_a) . grad(phi_b) has polynomial degree 2(p-1)),
+* the result is accumulated straight into a precomputed 3x3-block (BSR) pattern with
+  ``np.bincount`` - no COO triplet array and no duplicate summation. The pattern and the
+  element->pattern positions (``ElasticityPattern``) are built once per mesh/basis and are
+  reused for every Newton iteration and load level.
+
+DOF ordering (verified against skfem 12): ``ElementVector`` interleaves components, so global
+DOF ``3*k + c`` is component ``c`` (x, y, z) of scalar DOF ``k`` (vertex DOFs first, then edge
+DOFs for P2), and local DOF ``3*a + c`` is component ``c`` of local scalar function ``a``.
+Every 3x3 block therefore couples the three components of two "nodes" - the matrix is a
+natural BSR matrix with blocksize 3 (what pyamg wants for elasticity).
+
+Units: E in Pa, coordinates in m -> K in N/m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["ElasticityPattern", "elasticity_matrix", "lame", "element_gradients", "mass_matrix",
+           "body_force_vector", "scalar_dofs"]
+
+#: elements per kernel chunk (~1.2 kB of temporaries per P2 element)
+DEFAULT_CHUNK = 100000
+
+
+def lame(E: Any, nu: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Lame parameters (Pa) from Young's modulus E (Pa) and Poisson's ratio nu."""
+    E = np.asarray(E, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
+
+
+def _tind(basis) -> np.ndarray:
+    """Element indices of a (possibly ``elements=``-restricted) basis."""
+    t = getattr(basis, "tind", None)
+    return np.arange(basis.mesh.t.shape[1]) if t is None else np.asarray(t)
+
+
+def _check_basis(basis) -> None:
+    from skfem import ElementVector, MeshTet1
+
+    if not isinstance(basis.mesh, MeshTet1):
+        raise TypeError(f"elasticity_matrix needs a linear (affine) MeshTet, got {type(basis.mesh).__name__}")
+    if not isinstance(basis.elem, ElementVector) or basis.elem.dim != 3:
+        raise TypeError("elasticity_matrix needs an ElementVector(scalar element) basis in 3-D")
+
+
+def scalar_dofs(basis) -> np.ndarray:
+    """(nb, nelems) scalar ("node") DOF table: global DOF 3*k+c <-> scalar DOF k, component c."""
+    ed = basis.element_dofs
+    t = ed[0::3]
+    if not (np.array_equal(ed[1::3], t + 1) and np.array_equal(ed[2::3], t + 2) and not np.any(t % 3)):
+        raise ValueError("basis DOFs are not interleaved per node (expected skfem ElementVector ordering)")
+    return (t // 3).astype(np.int64)
+
+
+def _ref_grads(scalar_elem, intorder: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Reference-element values (nq, nb), gradients (nq, nb, 3), points (3, nq), weights (nq)."""
+    from skfem.quadrature import get_quadrature
+
+    X, W = get_quadrature(scalar_elem.refdom, intorder)
+    nb = scalar_elem.doflocs.shape[0]
+    phi = np.empty((X.shape[1], nb))
+    dphi = np.empty((X.shape[1], nb, 3))
+    for a in range(nb):  # nb <= 10 reference functions, not a loop over elements
+        p, d = scalar_elem.lbasis(X, a)
+        phi[:, a] = p
+        dphi[:, a, :] = np.asarray(d).T
+    return phi, dphi, X, W
+
+
+def _affine(mesh, elems: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse Jacobians (C, 3, 3) and |det J| (C,) of affine tets ``elems`` (x = p0 + J X)."""
+    p = mesh.p
+    t = mesh.t[:, elems]
+    p0 = p[:, t[0]]
+    J = np.stack([p[:, t[1]] - p0, p[:, t[2]] - p0, p[:, t[3]] - p0], axis=-1)  # (3, C, 3): J[i, e, k]
+    J = np.moveaxis(J, 0, 1)  # (C, 3, 3)
+    c0, c1, c2 = J[:, :, 0], J[:, :, 1], J[:, :, 2]
+    r0 = np.cross(c1, c2)
+    r1 = np.cross(c2, c0)
+    r2 = np.cross(c0, c1)
+    det = np.einsum("ei,ei->e", c0, r0)
+    invJ = np.stack([r0, r1, r2], axis=1) / det[:, None, None]  # rows of inv(J)
+    return invJ, np.abs(det)
+
+
+def element_gradients(mesh, elems: np.ndarray, dphi_ref: np.ndarray) -> np.ndarray:
+    """Physical gradients (C, nq, nb, 3) of the reference functions on affine tets ``elems``."""
+    invJ, _ = _affine(mesh, elems)
+    # d phi / d x_j = sum_k d phi / d X_k * invJ[k, j]
+    return np.einsum("qak,ekj->eqaj", dphi_ref, invJ, optimize=True)
+
+
+@dataclass
+class ElasticityPattern:
+    """Sparsity pattern of a 3-D vector P1/P2 operator and the element -> pattern positions.
+
+    Built once per basis and reused for every matrix on it (Newton iterations, load levels).
+    Scalar ("node") graph: ``indptr``/``indices`` (sorted columns); ``pos[e, a*nb + b]`` is the
+    index of the block (T[a, e], T[b, e]) in it; ``tpos[p]`` is the index of the transposed
+    block. ``csr_indptr``/``csr_indices`` describe the 3x3-blocked vector matrix in CSR
+    (rows 3r..3r+2 of node r share node r's block columns); component (i, j) of block p sits at
+    ``3 (csr_row3[p] + i rowlen[p]) + j`` in the CSR data array.
+    """
+
+    n_scalar: int
+    indptr: np.ndarray
+    indices: np.ndarray
+    pos: np.ndarray
+    tpos: np.ndarray
+    csr_indptr: np.ndarray
+    csr_indices: np.ndarray
+    csr_row3: np.ndarray
+    rowlen: np.ndarray
+    tind: np.ndarray
+
+    @property
+    def nnzb(self) -> int:
+        return int(self.indices.shape[0])
+
+    @classmethod
+    def from_basis(cls, basis) -> "ElasticityPattern":
+        T = scalar_dofs(basis)  # (nb, ne)
+        nb, ne = T.shape
+        ns = basis.N // 3
+        # node-node graph E E^T, E = node x element incidence: scipy's sparse product (C++)
+        # instead of a COO of all element pairs + duplicate summation
+        inc = sp.csr_matrix((np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne), nb))),
+                            shape=(ns, ne))
+        G = (inc @ inc.T).tocsr()
+        del inc
+        G.sort_indices()
+        indptr = G.indptr.astype(np.intp)
+        indices = G.indices.astype(np.intp)
+        nnzb = indices.shape[0]
+        rowlen = np.diff(indptr)
+        rows = np.repeat(np.arange(ns, dtype=np.intp), rowlen)
+        keys = rows * ns + indices  # strictly increasing
+        # transposed-block map from a CSR transpose of the index array (O(nnz) counting sort)
+        Gi = sp.csr_matrix((np.arange(nnzb, dtype=np.float64), indices, indptr), shape=(ns, ns))
+        tpos = Gi.T.tocsr()
+        tpos.sort_indices()
+        tpos = tpos.data.astype(np.intp)
+        del Gi, G
+        # element positions: search only the a <= b pairs, mirror the rest through tpos
+        au, bu = np.triu_indices(nb)
+        Te = T.T
+        posU = np.searchsorted(keys, Te[:, au] * ns + Te[:, bu])
+        pos = np.empty((ne, nb, nb), dtype=np.intp)
+        pos[:, au, bu] = posU
+        pos[:, bu, au] = tpos[posU]
+        del posU, keys
+        # CSR layout of the blocked vector matrix
+        k_in_row = np.arange(nnzb, dtype=np.intp) - indptr[rows]
+        row3 = 3 * indptr[rows] + k_in_row  # 3-wide slot of block p in CSR row 3r (component row i=0)
+        rl = rowlen[rows]
+        del rows, k_in_row
+        csr_indptr = np.empty(3 * ns + 1, dtype=np.int64)
+        csr_indptr[0] = 0
+        csr_indptr[1:] = np.cumsum(np.repeat(3 * rowlen, 3))
+        idx_dtype = np.int32 if 9 * nnzb < 2**31 else np.int64
+        ci = np.empty((3 * nnzb, 3), dtype=idx_dtype)
+        cols3 = (3 * indices[:, None] + np.arange(3)).astype(idx_dtype)
+        for i in range(3):
+            ci[row3 + i * rl] = cols3
+        return cls(ns, indptr, indices, pos.reshape(ne, nb * nb), tpos, csr_indptr.astype(idx_dtype),
+                   ci.reshape(-1), row3, rl, _tind(basis))
+
+    def to_bsr(self, data: np.ndarray) -> sp.bsr_matrix:
+        """BSR matrix from block data (nnzb, 3, 3)."""
+        n = 3 * self.n_scalar
+        return sp.bsr_matrix((data, self.indices, self.indptr), shape=(n, n))
+
+    def to_matrix(self, comp: np.ndarray, fmt: str = "csr"):
+        """Matrix from block data ``comp[i, p, j]`` = component (i, j) of block p, shape (3, nnzb, 3)."""
+        n = 3 * self.n_scalar
+        if fmt == "bsr":
+            return self.to_bsr(np.ascontiguousarray(comp.transpose(1, 0, 2)))
+        if fmt != "csr":
+            raise ValueError(f"fmt={fmt!r}: choose 'csr' or 'bsr'")
+        # CSR row 3r+i holds, block by block, the triples comp[i, p, 0:3]: scatter 24-byte rows
+        data = np.empty((3 * self.nnzb, 3))
+        for i in range(3):
+            data[self.csr_row3 + i * self.rowlen] = comp[i]
+        K = sp.csr_matrix((data.reshape(-1), self.csr_indices, self.csr_indptr), shape=(n, n))
+        K.has_sorted_indices = True
+        K.has_canonical_format = True
+        return K
+
+
+def _elem_arrays(v, ne: int, name: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        a = np.full(ne, float(a))
+    if a.shape != (ne,):
+        raise ValueError(f"{name} must be a scalar or have one value per basis element ({ne}), got {a.shape}")
+    return a
+
+
+def elasticity_matrix(basis, E_elem, nu_elem, *, pattern: ElasticityPattern | None = None,
+                      fmt: str = "csr", chunk: int = DEFAULT_CHUNK, intorder: int | None = None):
+    """Isotropic linear-elastic stiffness matrix (N/m) on a skfem ``ElementVector`` basis.
+
+    Parameters
+    ----------
+    basis: ``skfem.Basis(MeshTet1, ElementVector(ElementTetP1() | ElementTetP2()))``; the
+        ``elements=`` subset form is allowed (the matrix keeps the full global size). Only
+        ``mesh``, ``element_dofs``, ``tind`` and ``N`` are used, so a basis built with
+        ``intorder=1`` (less memory) gives the same matrix.
+    E_elem, nu_elem: Young's modulus (Pa) and Poisson's ratio, scalars or one value per basis
+        element (``basis.tind`` order), e.g. wires vs sheave.
+    pattern: reuse a precomputed ``ElasticityPattern.from_basis(basis)`` (recommended when
+        assembling repeatedly: it is most of the one-off cost).
+    fmt: ``"csr"`` (default, the interface type) or ``"bsr"`` (3x3 blocks).
+    chunk: elements per kernel chunk (memory ~ 1.2 kB per P2 element per chunk).
+    intorder: quadrature order; default 2(p-1) (exact on affine tets).
+
+    Equals ``asm(linear_elasticity(*lame_parameters(E, nu)), basis)`` to ~1e-15 relative (the
+    stored pattern also holds the structural zeros of the 3x3 blocks).
+
+    Kernel: with G[e,q,a,i] = d phi_a / d x_i and w = quadrature weight x |det J|,
+    S_ij[e,a,b] = sum_q w G[.,a,i] G[.,b,j]; K_ii = (lam+mu) S_ii + mu (S_00+S_11+S_22),
+    K_ij = lam S_ij + mu S_ij^T (i != j); only the components (i <= j) are accumulated, the
+    others follow from the symmetry of K (block (c, r) = block (r, c)^T).
+    """
+    _check_basis(basis)
+    pat = pattern if pattern is not None else ElasticityPattern.from_basis(basis)
+    tind = _tind(basis)
+    ne = tind.shape[0]
+    if pat.pos.shape[0] != ne or not np.array_equal(pat.tind, tind):
+        raise ValueError("pattern was built for another basis")
+    lam, mu = lame(_elem_arrays(E_elem, ne, "E_elem"), _elem_arrays(nu_elem, ne, "nu_elem"))
+    selem = basis.elem.elem
+    p = int(selem.maxdeg)
+    _, dphi, _, W = _ref_grads(selem, intorder if intorder is not None else max(2 * (p - 1), 1))
+    nq, nb = dphi.shape[:2]
+    comp = np.zeros((3, pat.nnzb, 3))  # comp[i, p, j]: component (i, j) of block p
+    dref = dphi.reshape(1, nq * nb, 3)
+    for s in range(0, ne, chunk):
+        sl = slice(s, min(s + chunk, ne))
+        invJ, detJ = _affine(basis.mesh, tind[sl])
+        G = np.matmul(dref, invJ).reshape(-1, nq, nb, 3)  # d phi_a/d x_j = sum_k dphi/dX_k invJ[k, j]
+        Gq = [np.ascontiguousarray(G[..., i]) for i in range(3)]  # (C, q, a)
+        del G
+        wd = W[None, :, None] * detJ[:, None, None]
+        wl, wm = wd * lam[sl, None, None], wd * mu[sl, None, None]
+        Ga = [(g * wm).transpose(0, 2, 1) for g in Gq]  # mu w G_i, (C, a, q)
+        idx = pat.pos[sl].ravel()
+        # each component is ONE batched product with the Lame factors folded into the left factor:
+        # K_ii = [(lam+2mu) w G_i | mu w G_k | mu w G_l] @ [G_i; G_k; G_l],  K_ij = [lam w G_i | mu w G_j] @ [G_j; G_i]
+        for i in range(3):
+            k, l = [c for c in range(3) if c != i]
+            left = np.concatenate([(Gq[i] * (wl + 2 * wm)).transpose(0, 2, 1), Ga[k], Ga[l]], axis=2)
+            right = np.concatenate([Gq[i], Gq[k], Gq[l]], axis=1)
+            comp[i, :, i] += np.bincount(idx, weights=np.matmul(left, right).ravel(), minlength=pat.nnzb)
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            left = np.concatenate([(Gq[i] * wl).transpose(0, 2, 1), Ga[j]], axis=2)
+            right = np.concatenate([Gq[j], Gq[i]], axis=1)
+            comp[i, :, j] += np.bincount(idx, weights=np.matmul(left, right).ravel(), minlength=pat.nnzb)
+        del Gq, Ga, idx, left, right
+    for i, j in ((0, 1), (0, 2), (1, 2)):  # symmetry: component (j, i) of block (r, c) = (i, j) of (c, r)
+        comp[j, :, i] = comp[i, pat.tpos, j]
+    return pat.to_matrix(comp, fmt)
+
+
+def mass_matrix(basis, density_elem, *, pattern: ElasticityPattern | None = None, fmt: str = "csr"):
+    """Consistent mass matrix (kg) rho * u . v on the vector basis (block-diagonal 3x3 blocks)."""
+    _check_basis(basis)
+    pat = pattern if pattern is not None else ElasticityPattern.from_basis(basis)
+    tind = _tind(basis)
+    ne = tind.shape[0]
+    rho = _elem_arrays(density_elem, ne, "density_elem")
+    selem = basis.elem.elem
+    phi, _, _, W = _ref_grads(selem, 2 * int(selem.maxdeg))
+    _, detJ = _affine(basis.mesh, tind)
+    Mref = np.einsum("q,qa,qb->ab", W, phi, phi)
+    Me = (rho * detJ)[:, None] * Mref.ravel()[None, :]
+    m = np.bincount(pat.pos.ravel(), weights=Me.ravel(), minlength=pat.nnzb)
+    comp = np.zeros((3, pat.nnzb, 3))
+    for i in range(3):
+        comp[i, :, i] = m
+    return pat.to_matrix(comp, fmt)
+
+
+def body_force_vector(basis, density_elem, g_m_s2=(0.0, 0.0, -9.81)) -> np.ndarray:
+    """Load vector (N) of the body force rho * g (gravity), ``g_m_s2`` in m/s^2."""
+    _check_basis(basis)
+    tind = _tind(basis)
+    ne = tind.shape[0]
+    rho = _elem_arrays(density_elem, ne, "density_elem")
+    selem = basis.elem.elem
+    phi, _, _, W = _ref_grads(selem, int(selem.maxdeg))
+    _, detJ = _affine(basis.mesh, tind)
+    fe = (rho * detJ)[:, None] * (W @ phi)[None, :]  # (ne, nb): int rho phi_a dV
+    T = scalar_dofs(basis)
+    f = np.zeros(basis.N)
+    g = np.asarray(g_m_s2, dtype=float)
+    for c in range(3):
+        f[c::3] = np.bincount(T.T.ravel(), weights=(fe * g[c]).ravel(), minlength=basis.N // 3)
+    return f

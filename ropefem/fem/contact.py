@@ -1,0 +1,484 @@
+"""Penalty contact between deformable bodies (wires, sheave) and against rigid analytic obstacles.
+
+Formulation (small strain, small sliding, frictionless):
+
+* **Gauss-point-to-surface** (one-pass, segment-to-segment style): the penalty is integrated at
+  the quadrature points of the *slave* lateral-surface triangles, each projected onto the
+  *master* surface (cKDTree candidates on the master facet centroids, then the exact closest
+  point on each candidate triangle, Ericson, *Real-Time Collision Detection*, 2005, §5.1.5,
+  vectorised).  Node-to-surface is avoided on purpose: on 6-node (P2) triangles a uniform
+  pressure has zero corner loads, so nodal penalties are ill-behaved (Wriggers,
+  *Computational Contact Mechanics*, 2nd ed. 2006, ch. 9 on segment-to-segment discretisation).
+* **Master/slave rule**: of two wires the one with the *higher* body id (outer layer, or the
+  higher index within a layer) is the slave; the sheave (last body) is always the master.
+* **Gap**: g = g0 + n . (u_s(xi_s) - u_m(xi_m)) with n the outward master normal, both
+  displacements interpolated with the field's own trace shape functions (P1 or P2) - the
+  current-configuration gap n . ((X_s + u_s) - (X_m + u_m)) linearised for small sliding (the
+  projection and n are frozen at the reference configuration; the geometric/curvature part of
+  the tangent is therefore absent, which is consistent with this linearisation).
+  g = B u + g0 with a sparse B (rows = slave quadrature points).
+* **Curvature correction of g0**: the mesh is made of flat triangles whose mid-points lie up to
+  h^2 / (8 R) inside the true cylinder (16 um for h = 0.5 mm, R = 2 mm - far more than the elastic
+  approach of a wire contact). g0 is therefore measured between the quadratic (P2) surface
+  reconstructions: each edge is bulged by its sag s_ij = (n_j - n_i) . (x_j - x_i) / 8 from the
+  vertex normals (exact to O(h^4) on a circle), interpolated with 4 lambda_i lambda_j.
+* **Initial overlap adjustment**: residual initial penetrations (faceting, CAD tolerances) are
+  set to zero gap (stress-free initial contact, as Abaqus' "adjust"); the largest adjustment is
+  reported.
+* **Penalty**: p = eps_N max(-g, 0) with eps_N = factor x E / h (Pa/m), h the mean edge length
+  of the slave facets of the pair.  Force on the DOFs: f_c = -B^T (w eps_N [g<0] g); tangent
+  K_c = B^T diag(w eps_N [g<0]) B (exact for the linearised gap).
+
+Rigid analytic obstacles (an option for the sheave): a cylinder (contact from outside) or a
+torus groove (contact from inside), gap from the exact surface.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+__all__ = ["Surface", "ContactRows", "ContactOperator", "triangle_rule", "trace_shape",
+           "facet_dofs", "outward_normals", "closest_point_on_triangles", "find_pairs",
+           "build_pair", "build_rigid", "assemble_operator", "RigidCylinder", "RigidGroove"]
+
+
+# --------------------------------------------------------------------------- geometry helpers
+
+def triangle_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric points (nq, 3) and weights (nq,) summing to 1 on the reference triangle.
+
+    order <= 2: 3-point rule (degree 2); else Strang & Fix / Dunavant 6-point rule (degree 4)
+    (D. A. Dunavant 1985, IJNME 21, 1129-1148, Table of rule 4).
+    """
+    if order <= 2:
+        a, b = 2.0 / 3.0, 1.0 / 6.0
+        L = np.array([[a, b, b], [b, a, b], [b, b, a]])
+        return L, np.full(3, 1.0 / 3.0)
+    a1, w1 = 0.445948490915965, 0.223381589678011
+    a2, w2 = 0.091576213509771, 0.109951743655322
+    pts, wts = [], []
+    for a, w in ((a1, w1), (a2, w2)):
+        c = 1.0 - 2.0 * a
+        pts += [[c, a, a], [a, c, a], [a, a, c]]
+        wts += [w, w, w]
+    return np.array(pts), np.array(wts)
+
+
+def trace_shape(lam: np.ndarray, order: int) -> np.ndarray:
+    """Triangle trace shape functions at barycentric points lam (n, 3) -> (n, nloc).
+
+    P1: lambda_i.  P2: vertices lambda_i (2 lambda_i - 1), then edges (0,1), (1,2), (0,2): 4 lambda_i lambda_j.
+    """
+    l0, l1, l2 = lam[:, 0], lam[:, 1], lam[:, 2]
+    if order == 1:
+        return lam.copy()
+    return np.stack([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1),
+                     4 * l0 * l1, 4 * l1 * l2, 4 * l0 * l2], axis=1)
+
+
+def facet_dofs(basis, facets: np.ndarray) -> np.ndarray:
+    """Global DOFs (nf, nloc, 3) of boundary facets on a vector P1/P2 basis.
+
+    Local order: the facet's three vertices (``mesh.facets`` order), then (P2) the edge DOFs of
+    edges (v0,v1), (v1,v2), (v0,v2), as :func:`trace_shape` expects.
+    """
+    mesh = basis.mesh
+    facets = np.asarray(facets, dtype=np.int64)
+    tri = mesh.facets[:, facets]                              # (3, nf)
+    vd = basis.nodal_dofs[:, tri].transpose(2, 1, 0)          # (nf, 3 verts, 3 comps)
+    if basis.edge_dofs.shape[1] == 0 or basis.edge_dofs.size == 0:
+        return vd
+    f2e = mesh.f2e[:, facets]                                 # (3, nf)
+    ev = mesh.edges[:, f2e]                                   # (2, 3, nf)
+    # local edge index from the vertex the edge does NOT touch: v2 -> (0,1)=0, v0 -> (1,2)=1, v1 -> (0,2)=2
+    slot = np.empty((3, facets.size), dtype=np.int64)
+    for k in range(3):
+        a, b = ev[0, k], ev[1, k]
+        miss0 = (a != tri[0]) & (b != tri[0])
+        miss1 = (a != tri[1]) & (b != tri[1])
+        slot[k] = np.where(miss0, 1, np.where(miss1, 2, 0))
+    ed = np.empty((facets.size, 3, 3), dtype=np.int64)
+    rows = np.arange(facets.size)
+    for k in range(3):
+        ed[rows, slot[k]] = basis.edge_dofs[:, f2e[k]].T
+    return np.concatenate([vd, ed], axis=1)
+
+
+def outward_normals(mesh, facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals (nf, 3) and areas (nf,) (m^2) of boundary facets (outward from the
+    element on their side)."""
+    facets = np.asarray(facets, dtype=np.int64)
+    P = mesh.p.T
+    tri = mesh.facets[:, facets].T
+    x0, x1, x2 = P[tri[:, 0]], P[tri[:, 1]], P[tri[:, 2]]
+    n = np.cross(x1 - x0, x2 - x0)
+    area2 = np.linalg.norm(n, axis=1)
+    n /= area2[:, None]
+    t = mesh.f2t[0, facets]
+    cen = P[mesh.t[:, t].T].mean(axis=1)
+    flip = np.einsum("ij,ij->i", n, cen - x0) > 0
+    n[flip] *= -1
+    return n, 0.5 * area2
+
+
+def vertex_normals(mesh, facets: np.ndarray, normals: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals (nnodes, 3) from the given facets (zero elsewhere)."""
+    tri = mesh.facets[:, facets]
+    vn = np.zeros((mesh.p.shape[1], 3))
+    for c in range(3):
+        w = np.repeat((normals[:, c] * areas)[None, :], 3, axis=0)
+        vn[:, c] = np.bincount(tri.ravel(), weights=w.ravel(), minlength=mesh.p.shape[1])
+    nrm = np.linalg.norm(vn, axis=1)
+    ok = nrm > 0
+    vn[ok] /= nrm[ok, None]
+    return vn
+
+
+def edge_sags(mesh, facets: np.ndarray, vn: np.ndarray) -> np.ndarray:
+    """Sag (m) of the edges (0,1), (1,2), (0,2) of each facet, (nf, 3): (n_j - n_i).(x_j - x_i)/8;
+    positive where the true surface bulges outward (convex)."""
+    P = mesh.p.T
+    tri = mesh.facets[:, facets].T
+    out = np.empty((len(facets), 3))
+    for k, (i, j) in enumerate(((0, 1), (1, 2), (0, 2))):
+        a, b = tri[:, i], tri[:, j]
+        out[:, k] = np.einsum("ij,ij->i", vn[b] - vn[a], P[b] - P[a]) / 8.0
+    return out
+
+
+def sag_at(lam: np.ndarray, sags: np.ndarray) -> np.ndarray:
+    """Sag interpolated at barycentric points: sum_edges 4 lambda_i lambda_j s_ij."""
+    return 4 * (lam[:, 0] * lam[:, 1] * sags[:, 0] + lam[:, 1] * lam[:, 2] * sags[:, 1]
+                + lam[:, 0] * lam[:, 2] * sags[:, 2])
+
+
+def closest_point_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (n, 3) of the closest point of triangle (a, b, c) to p, row-wise
+    (Ericson 2005, §5.1.5 'ClosestPtPointTriangle', vectorised with region masks)."""
+    n = p.shape[0]
+    ab, ac, ap = b - a, c - a, p - a
+    d1 = np.einsum("ij,ij->i", ab, ap)
+    d2 = np.einsum("ij,ij->i", ac, ap)
+    bp = p - b
+    d3 = np.einsum("ij,ij->i", ab, bp)
+    d4 = np.einsum("ij,ij->i", ac, bp)
+    cp = p - c
+    d5 = np.einsum("ij,ij->i", ab, cp)
+    d6 = np.einsum("ij,ij->i", ac, cp)
+    vc = d1 * d4 - d3 * d2
+    vb = d5 * d2 - d1 * d6
+    va = d3 * d6 - d5 * d4
+    lam = np.empty((n, 3))
+    done = np.zeros(n, dtype=bool)
+
+    def put(mask, l0, l1, l2):
+        m = mask & ~done
+        lam[m, 0] = l0[m] if np.ndim(l0) else l0
+        lam[m, 1] = l1[m] if np.ndim(l1) else l1
+        lam[m, 2] = l2[m] if np.ndim(l2) else l2
+        done[m] = True
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        put((d1 <= 0) & (d2 <= 0), 1.0, 0.0, 0.0)
+        put((d3 >= 0) & (d4 <= d3), 0.0, 1.0, 0.0)
+        v = d1 / (d1 - d3)
+        put((vc <= 0) & (d1 >= 0) & (d3 <= 0), 1 - v, v, 0.0)
+        put((d6 >= 0) & (d5 <= d6), 0.0, 0.0, 1.0)
+        w = d2 / (d2 - d6)
+        put((vb <= 0) & (d2 >= 0) & (d6 <= 0), 1 - w, 0.0, w)
+        w2 = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        put((va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0), 0.0, 1 - w2, w2)
+        den = 1.0 / (va + vb + vc)
+        vv, ww = vb * den, vc * den
+        put(np.ones(n, dtype=bool), 1 - vv - ww, vv, ww)
+    return lam
+
+
+# --------------------------------------------------------------------------- data
+
+@dataclass
+class Surface:
+    """A contact surface: boundary facets of one body (a wire's lateral face, a sheave groove)."""
+
+    name: str
+    body: int
+    facets: np.ndarray
+    E_Pa: float
+    nu: float
+    radius_m: float | None = None   # curvature radius for the Hertz estimate (<0 concave), if known
+    kind: str = "wire"              # 'wire' or 'sheave'
+
+
+@dataclass
+class ContactRows:
+    """Slave quadrature points of one contact pair (or one surface against a rigid obstacle)."""
+
+    pair: tuple[int, int]           # (slave body, master body); master -1 = rigid obstacle
+    names: tuple[str, str]
+    B: sp.csr_matrix                # (nrows, ndof) gap operator
+    g0: np.ndarray                  # (nrows,) initial gap (m), after adjustment
+    w: np.ndarray                   # (nrows,) quadrature weights (m^2)
+    x: np.ndarray                   # (nrows, 3) slave point coordinates (m)
+    normal: np.ndarray              # (nrows, 3) master normal
+    slave_facet: np.ndarray         # (nrows,) mesh facet index of the slave point
+    penalty_Pa_per_m: float
+    h_m: float
+    max_adjusted_overlap_m: float
+    surfaces: tuple[Surface, Surface | None] = field(repr=False, default=None)  # type: ignore[assignment]
+
+
+@dataclass
+class ContactOperator:
+    """All contact rows stacked: g = B u + g0, p = eps max(-g, 0)."""
+
+    B: sp.csr_matrix
+    g0: np.ndarray
+    w: np.ndarray
+    eps: np.ndarray
+    row_pair: np.ndarray            # (nrows,) index into ``pairs``
+    pairs: list[ContactRows]
+    BT: sp.csr_matrix | None = None
+
+    def __post_init__(self) -> None:
+        self.BT = self.B.T.tocsr()
+
+    @property
+    def nrows(self) -> int:
+        return int(self.g0.size)
+
+    def gap(self, u: np.ndarray) -> np.ndarray:
+        return self.g0 + self.B @ u
+
+    def pressure(self, u: np.ndarray) -> np.ndarray:
+        """Contact pressure (Pa) at the slave quadrature points."""
+        return self.eps * np.maximum(-self.gap(u), 0.0)
+
+    def stiffness(self, active: np.ndarray) -> sp.csr_matrix:
+        d = self.w * self.eps * active
+        return (self.BT @ sp.diags(d) @ self.B).tocsr()
+
+    def offset_force(self, active: np.ndarray) -> np.ndarray:
+        """-B^T (w eps active g0): the load vector (N) of the initial gaps on the active set."""
+        return -(self.BT @ (self.w * self.eps * active * self.g0))
+
+    def force(self, u: np.ndarray) -> np.ndarray:
+        """Contact force on the DOFs (N): -B^T (w p)... sign: f_c = B^T (w p) acts to open the gap."""
+        return self.BT @ (self.w * self.pressure(u))
+
+
+# --------------------------------------------------------------------------- pair search
+
+def find_pairs(mesh, surfaces: Sequence[Surface], search_m: float) -> list[tuple[int, int]]:
+    """Surface pairs (slave, master) that come within ``search_m`` of each other (KD-tree over the
+    vertices of all surfaces). Indices into ``surfaces``; the master/slave rule: the sheave is the
+    master, otherwise the higher body id is the slave."""
+    pts, owner = [], []
+    for k, s in enumerate(surfaces):
+        v = np.unique(mesh.facets[:, s.facets])
+        pts.append(mesh.p[:, v].T)
+        owner.append(np.full(v.size, k))
+    P = np.concatenate(pts)
+    own = np.concatenate(owner)
+    tree = cKDTree(P)
+    pp = tree.query_pairs(search_m, output_type="ndarray")
+    a, b = own[pp[:, 0]], own[pp[:, 1]]
+    sb = np.array([s.body for s in surfaces])
+    keep = sb[a] != sb[b]
+    if not keep.any():
+        return []
+    uniq = np.unique(np.sort(np.stack([a[keep], b[keep]], axis=1), axis=1), axis=0)
+    out = []
+    for i, j in uniq:
+        si, sj = surfaces[i], surfaces[j]
+        if si.kind == "sheave":
+            out.append((int(j), int(i)))
+        elif sj.kind == "sheave":
+            out.append((int(i), int(j)))
+        elif si.body > sj.body:
+            out.append((int(i), int(j)))
+        else:
+            out.append((int(j), int(i)))
+    return sorted(out)
+
+
+def _mean_edge(mesh, facets: np.ndarray) -> float:
+    P = mesh.p.T
+    tri = mesh.facets[:, facets].T
+    e = [np.linalg.norm(P[tri[:, i]] - P[tri[:, j]], axis=1) for i, j in ((0, 1), (1, 2), (0, 2))]
+    return float(np.mean(np.concatenate(e)))
+
+
+def _slave_points(mesh, basis, s: Surface, order: int, qorder: int, curvature: bool, vn: np.ndarray):
+    lamq, wq = triangle_rule(qorder)
+    n_s, A_s = outward_normals(mesh, s.facets)
+    P = mesh.p.T
+    tri = mesh.facets[:, s.facets].T
+    X = np.einsum("qk,fkd->fqd", lamq, P[tri])                  # (nf, nq, 3)
+    w = A_s[:, None] * wq[None, :]
+    sag = np.zeros((len(s.facets), lamq.shape[0]))
+    if curvature:
+        es = edge_sags(mesh, s.facets, vn)
+        for q in range(lamq.shape[0]):
+            sag[:, q] = sag_at(np.repeat(lamq[q:q + 1], len(s.facets), axis=0), es)
+    N = trace_shape(lamq, order)                                 # (nq, nloc)
+    return X, w, n_s, sag, N, lamq
+
+
+def build_pair(mesh, basis, slave: Surface, master: Surface, *, search_m: float, penalty_factor: float,
+               order: int, qorder: int = 4, curvature: bool = True, k_candidates: int = 8,
+               vn: np.ndarray | None = None, names: tuple[str, str] | None = None) -> ContactRows | None:
+    """Gap operator rows of slave surface ``slave`` against master surface ``master``."""
+    if vn is None:
+        allf = np.concatenate([slave.facets, master.facets])
+        nrm, ar = outward_normals(mesh, allf)
+        vn = vertex_normals(mesh, allf, nrm, ar)
+    X, w, n_s, sag_s, N, lamq = _slave_points(mesh, basis, slave, order, qorder, curvature, vn)
+    nf, nq = w.shape
+    Xq = X.reshape(-1, 3)
+    P = mesh.p.T
+    mtri = mesh.facets[:, master.facets].T
+    mA, mB, mC = P[mtri[:, 0]], P[mtri[:, 1]], P[mtri[:, 2]]
+    cen = (mA + mB + mC) / 3.0
+    rad = np.max(np.stack([np.linalg.norm(v - cen, axis=1) for v in (mA, mB, mC)]), axis=0)
+    tree = cKDTree(cen)
+    k = int(min(k_candidates, len(master.facets)))
+    dist, cand = tree.query(Xq, k=k, distance_upper_bound=search_m + float(rad.max()))
+    if k == 1:
+        dist, cand = dist[:, None], cand[:, None]
+    near = np.isfinite(dist[:, 0])
+    if not near.any():
+        return None
+    idx = np.nonzero(near)[0]
+    cand = cand[idx]
+    valid = cand < len(master.facets)
+    cc = np.where(valid, cand, 0)
+    pr = np.repeat(Xq[idx], k, axis=0)
+    lam = closest_point_on_triangles(pr, mA[cc.ravel()], mB[cc.ravel()], mC[cc.ravel()])
+    Y = lam[:, :1] * mA[cc.ravel()] + lam[:, 1:2] * mB[cc.ravel()] + lam[:, 2:] * mC[cc.ravel()]
+    d = np.linalg.norm(pr - Y, axis=1).reshape(-1, k)
+    d[~valid] = np.inf
+    best = np.argmin(d, axis=1)
+    rows_k = np.arange(idx.size) * k + best
+    mf = cc[np.arange(idx.size), best]                           # master facet (local index)
+    lam_m, Ym, dmin = lam[rows_k], Y[rows_k], d[np.arange(idx.size), best]
+    n_m, _ = outward_normals(mesh, master.facets[mf])
+    fs = idx // nq                                               # slave facet (local index)
+    qs = idx % nq
+    facing = np.einsum("ij,ij->i", n_m, n_s[fs]) < -0.5
+    g = np.einsum("ij,ij->i", n_m, Xq[idx] - Ym)
+    if curvature:
+        es_m = edge_sags(mesh, master.facets[mf], vn)
+        g = g - sag_s[fs, qs] - sag_at(lam_m, es_m)
+    keep = facing & (dmin < search_m + 1e-3 * search_m) & (g < search_m)
+    if not keep.any():
+        return None
+    fs, qs, mf, lam_m, n_m, g = fs[keep], qs[keep], mf[keep], lam_m[keep], n_m[keep], g[keep]
+    nr = fs.size
+    adj = float(max(0.0, -g.min()))
+    g0 = np.maximum(g, 0.0)
+    # gap operator rows: + N_a(lam_s) n at slave DOFs, - N_b(lam_m) n at master DOFs
+    sd = facet_dofs(basis, slave.facets[fs])                    # (nr, nloc, 3)
+    md = facet_dofs(basis, master.facets[mf])
+    Ns = N[qs]                                                   # (nr, nloc)
+    Nm = trace_shape(lam_m, order)
+    vals = np.concatenate([(Ns[:, :, None] * n_m[:, None, :]).reshape(nr, -1),
+                           (-Nm[:, :, None] * n_m[:, None, :]).reshape(nr, -1)], axis=1)
+    cols = np.concatenate([sd.reshape(nr, -1), md.reshape(nr, -1)], axis=1)
+    rows = np.repeat(np.arange(nr), cols.shape[1])
+    B = sp.csr_matrix((vals.ravel(), (rows, cols.ravel())), shape=(nr, basis.N))
+    h = _mean_edge(mesh, slave.facets)
+    E = min(slave.E_Pa, master.E_Pa)
+    return ContactRows(pair=(slave.body, master.body), names=names or (slave.name, master.name), B=B, g0=g0,
+                       w=w[fs, qs], x=X[fs, qs], normal=n_m, slave_facet=slave.facets[fs],
+                       penalty_Pa_per_m=penalty_factor * E / h, h_m=h, max_adjusted_overlap_m=adj,
+                       surfaces=(slave, master))
+
+
+# --------------------------------------------------------------------------- rigid obstacles
+
+@dataclass(frozen=True)
+class RigidCylinder:
+    """Rigid circular cylinder (contact from outside): axis through ``center`` along ``axis``."""
+
+    center: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    radius_m: float
+
+    def gap_normal(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = np.asarray(self.axis, float) / np.linalg.norm(self.axis)
+        r = x - np.asarray(self.center, float)
+        r -= (r @ a)[:, None] * a
+        d = np.linalg.norm(r, axis=1)
+        return d - self.radius_m, r / d[:, None]
+
+
+@dataclass(frozen=True)
+class RigidGroove:
+    """Rigid torus groove (contact from inside): groove circle of radius ``pitch_radius_m`` about
+    ``axis`` through ``center`` (the sheave), groove radius ``groove_radius_m``; the outward
+    normal of the obstacle points toward the groove centre circle."""
+
+    center: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    pitch_radius_m: float
+    groove_radius_m: float
+
+    def gap_normal(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = np.asarray(self.axis, float) / np.linalg.norm(self.axis)
+        r = x - np.asarray(self.center, float)
+        z = r @ a
+        rp = r - z[:, None] * a
+        rho = np.linalg.norm(rp, axis=1)
+        c = rp / rho[:, None] * self.pitch_radius_m               # nearest point of the groove circle
+        v = x - np.asarray(self.center, float) - c
+        d = np.linalg.norm(v, axis=1)
+        return self.groove_radius_m - d, -v / d[:, None]
+
+
+def build_rigid(mesh, basis, slave: Surface, obstacle: Any, *, search_m: float, penalty_factor: float,
+                order: int, qorder: int = 4, curvature: bool = True, vn: np.ndarray | None = None,
+                name: str = "rigid") -> ContactRows | None:
+    """Rows of ``slave`` against a rigid analytic obstacle (``gap_normal(x) -> (g, n)``)."""
+    if vn is None:
+        nrm, ar = outward_normals(mesh, slave.facets)
+        vn = vertex_normals(mesh, slave.facets, nrm, ar)
+    X, w, n_s, sag_s, N, lamq = _slave_points(mesh, basis, slave, order, qorder, curvature, vn)
+    nf, nq = w.shape
+    Xq = X.reshape(-1, 3)
+    g, n = obstacle.gap_normal(Xq)
+    g = g - sag_s.ravel()
+    fs = np.repeat(np.arange(nf), nq)
+    keep = (g < search_m) & (np.einsum("ij,ij->i", n, n_s[fs]) < -0.5)
+    if not keep.any():
+        return None
+    idx = np.nonzero(keep)[0]
+    fs, qs = idx // nq, idx % nq
+    n, g = n[idx], g[idx]
+    nr = idx.size
+    adj = float(max(0.0, -g.min()))
+    sd = facet_dofs(basis, slave.facets[fs])
+    vals = (N[qs][:, :, None] * n[:, None, :]).reshape(nr, -1)
+    cols = sd.reshape(nr, -1)
+    B = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(nr), cols.shape[1]), cols.ravel())),
+                      shape=(nr, basis.N))
+    h = _mean_edge(mesh, slave.facets)
+    return ContactRows(pair=(slave.body, -1), names=(slave.name, name), B=B, g0=np.maximum(g, 0.0), w=w[fs, qs],
+                       x=X[fs, qs], normal=n, slave_facet=slave.facets[fs],
+                       penalty_Pa_per_m=penalty_factor * slave.E_Pa / h, h_m=h, max_adjusted_overlap_m=adj,
+                       surfaces=(slave, None))
+
+
+def assemble_operator(rows: Sequence[ContactRows], ndof: int) -> ContactOperator:
+    rows = [r for r in rows if r is not None]
+    if not rows:
+        return ContactOperator(B=sp.csr_matrix((0, ndof)), g0=np.zeros(0), w=np.zeros(0), eps=np.zeros(0),
+                               row_pair=np.zeros(0, dtype=np.int64), pairs=[])
+    return ContactOperator(
+        B=sp.vstack([r.B for r in rows]).tocsr(), g0=np.concatenate([r.g0 for r in rows]),
+        w=np.concatenate([r.w for r in rows]),
+        eps=np.concatenate([np.full(r.g0.size, r.penalty_Pa_per_m) for r in rows]),
+        row_pair=np.concatenate([np.full(r.g0.size, k) for k, r in enumerate(rows)]), pairs=list(rows))

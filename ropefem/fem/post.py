@@ -1,0 +1,239 @@
+"""Post-processing of elastic displacement fields: stresses, invariants, per-body nodal fields,
+per-wire section forces and stress maxima.
+
+All functions take plain arrays and skfem bases (``ElementVector(ElementTetP1|P2)`` on an affine
+``MeshTet``, interleaved DOFs ``3*k + c``, see ``ropefem.fem.assembly``). Units: m, N, Pa.
+
+Stress at quadrature points: sigma = lam tr(eps) I + 2 mu eps, eps = sym(grad u) (Hooke's law).
+Arrays of quadrature-point values have shape ``(nelems, nq, ...)`` in ``basis.tind`` order at the
+points of ``quadrature(basis, intorder)`` (default order 2: exact for the mass-weighted integrals
+of the linear P2 stress used below).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _ref_grads, _tind, lame, scalar_dofs
+
+__all__ = ["Quadrature", "quadrature", "displacement_gradient", "stresses", "von_mises", "principal",
+           "NodalField", "nodal_projection_per_body", "axial_force", "max_location", "wire_results",
+           "vertex_displacement"]
+
+_CHUNK = 20000
+
+
+@dataclass
+class Quadrature:
+    """Quadrature of a basis' elements: reference points X (3, nq), global points x (ne, nq, 3),
+    volume weights dV (ne, nq) in m^3 (sum = element volume), barycentric lambda (nq, 4)."""
+
+    X: np.ndarray
+    x: np.ndarray
+    dV: np.ndarray
+    bary: np.ndarray
+
+
+def quadrature(basis, intorder: int = 2) -> Quadrature:
+    """Quadrature points and volume weights of order ``intorder`` on every basis element."""
+    from skfem.quadrature import get_quadrature
+
+    tind = _tind(basis)
+    X, W = get_quadrature(basis.mesh.refdom, intorder)
+    bary = np.vstack([1.0 - X.sum(0), X]).T  # (nq, 4): P1 hat functions in mesh.t vertex order
+    _, detJ = _affine(basis.mesh, tind)
+    pts = basis.mesh.p[:, basis.mesh.t[:, tind]]  # (3, 4, ne)
+    x = np.einsum("qv,cve->eqc", bary, pts)
+    return Quadrature(X, x, detJ[:, None] * W[None, :], bary)
+
+
+def displacement_gradient(basis, u: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """grad u (ne, nq, 3, 3), [i, j] = d u_i / d x_j, at reference points X (3, nq)."""
+    _check_basis(basis)
+    u = np.asarray(u, dtype=float)
+    if u.shape != (basis.N,):
+        raise ValueError(f"displacement must have shape ({basis.N},), got {u.shape}")
+    from skfem.quadrature import get_quadrature  # noqa: F401  (keeps the import local like _ref_grads)
+
+    selem = basis.elem.elem
+    nb = selem.doflocs.shape[0]
+    dphi = np.empty((X.shape[1], nb, 3))
+    for a in range(nb):
+        dphi[:, a, :] = np.asarray(selem.lbasis(X, a)[1]).T
+    T = scalar_dofs(basis).T  # (ne, nb)
+    tind = _tind(basis)
+    U = u.reshape(-1, 3)
+    out = np.empty((tind.shape[0], X.shape[1], 3, 3))
+    for s in range(0, tind.shape[0], _CHUNK):
+        sl = slice(s, min(s + _CHUNK, tind.shape[0]))
+        invJ, _ = _affine(basis.mesh, tind[sl])
+        G = np.einsum("qak,ekj->eqaj", dphi, invJ, optimize=True)
+        out[sl] = np.einsum("eai,eqaj->eqij", U[T[sl]], G, optimize=True)
+    return out
+
+
+def stresses(basis, u: np.ndarray, E_elem: Any, nu_elem: Any, intorder: int = 2) -> np.ndarray:
+    """Cauchy stress (ne, nq, 3, 3) in Pa at the points of ``quadrature(basis, intorder)``.
+
+    E_elem (Pa), nu_elem: scalars or one value per basis element.
+    """
+    from skfem.quadrature import get_quadrature
+
+    X, _ = get_quadrature(basis.mesh.refdom, intorder)
+    H = displacement_gradient(basis, u, X)
+    ne = H.shape[0]
+    lam, mu = lame(_elem_arrays(E_elem, ne, "E_elem"), _elem_arrays(nu_elem, ne, "nu_elem"))
+    eps = 0.5 * (H + H.swapaxes(-1, -2))
+    tr = np.trace(eps, axis1=-2, axis2=-1)
+    sig = 2.0 * mu[:, None, None, None] * eps
+    sig += (lam[:, None] * tr)[..., None, None] * np.eye(3)
+    return sig
+
+
+def von_mises(sigma: np.ndarray) -> np.ndarray:
+    """von Mises equivalent stress sqrt(3/2 s:s), s = deviator, of (..., 3, 3) tensors (Pa)."""
+    s = np.asarray(sigma, dtype=float)
+    d = s - np.trace(s, axis1=-2, axis2=-1)[..., None, None] * np.eye(3) / 3.0
+    return np.sqrt(1.5 * np.einsum("...ij,...ij->...", d, d))
+
+
+def principal(sigma: np.ndarray) -> np.ndarray:
+    """Principal stresses (..., 3), descending (sigma_1 >= sigma_2 >= sigma_3), of symmetric tensors."""
+    s = np.asarray(sigma, dtype=float)
+    return np.linalg.eigvalsh(0.5 * (s + s.swapaxes(-1, -2)))[..., ::-1]
+
+
+def vertex_displacement(basis, u: np.ndarray) -> np.ndarray:
+    """Displacement (nverts, 3) at mesh vertices (the vertex DOFs of P1/P2, m)."""
+    nd = np.asarray(basis.nodal_dofs)
+    return np.asarray(u)[nd[:3]].T
+
+
+@dataclass
+class NodalField:
+    """Vertex values with vertices duplicated per body (no smoothing across bodies).
+
+    points (nn, 3) m; cells (ne, 4) indices into points (element order of the basis);
+    vertex (nn,) original mesh vertex of each point; body (nn,) body id; values (nn, ...)."""
+
+    points: np.ndarray
+    cells: np.ndarray
+    vertex: np.ndarray
+    body: np.ndarray
+    values: np.ndarray
+
+
+def body_nodes(mesh, tind: np.ndarray, body_elem: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-body duplicated vertices: (cells (ne,4), vertex (nn,), body (nn,))."""
+    t = mesh.t[:, tind]  # (4, ne)
+    nv = mesh.p.shape[1]
+    body_elem = np.asarray(body_elem, dtype=np.int64)
+    key = body_elem[None, :] * nv + t
+    uk, inv = np.unique(key.ravel(), return_inverse=True)
+    return inv.reshape(4, -1).T, uk % nv, uk // nv
+
+
+def nodal_projection_per_body(basis, values: np.ndarray, body_elem: np.ndarray,
+                              intorder: int = 2) -> NodalField:
+    """Lumped L2 projection of quadrature-point values onto P1 vertex fields, body by body.
+
+    values: (ne, nq, ...) at ``quadrature(basis, intorder)``; body_elem: (ne,) body id per
+    element. Nodal value at vertex a of body b = sum_e int phi_a v dV / sum_e int phi_a dV over the
+    elements of body b only (row-sum lumped mass); vertices shared by two bodies (e.g. a contact
+    patch meshed conformingly) get one value per body, so jumps between wires survive.
+    Exact for fields that are constant on each body.
+    """
+    q = quadrature(basis, intorder)
+    v = np.asarray(values, dtype=float)
+    if v.shape[:2] != q.dV.shape:
+        raise ValueError(f"values must have shape {q.dV.shape} + (...), got {v.shape}")
+    tail = v.shape[2:]
+    cells, vert, body = body_nodes(basis.mesh, _tind(basis), body_elem)
+    w = q.dV[:, :, None] * q.bary[None, :, :]  # (ne, nq, 4)
+    num = np.einsum("eqa,eq...->ea...", w, v).reshape(cells.size, -1)
+    den = w.sum(1).ravel()
+    idx = cells.ravel()
+    nn = vert.shape[0]
+    m = np.bincount(idx, weights=den, minlength=nn)
+    out = np.stack([np.bincount(idx, weights=num[:, k], minlength=nn) for k in range(num.shape[1])], -1) / m[:, None]
+    return NodalField(basis.mesh.p[:, vert].T, cells, vert, body, out.reshape((nn,) + tail))
+
+
+def _station(x: np.ndarray, axis: Sequence[float], origin: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    n = np.asarray(axis, dtype=float)
+    n = n / np.linalg.norm(n)
+    return (x - np.asarray(origin, dtype=float)) @ n, n
+
+
+def axial_force(q: Quadrature, sigma: np.ndarray, axis: Sequence[float], origin: Sequence[float],
+                station_m: float, half_width_m: float, elements: np.ndarray | None = None) -> float:
+    """Section force (N) along ``axis`` through the plane s = station_m normal to ``axis``.
+
+    F(s) = int_A(s) n.sigma.n dA. Evaluated as the window average
+    F ~= int w(s) n.sigma.n dV = int w(s) F(s) ds with the hat window
+    w(s) = max(0, 1 - |s - s0| / h) / h (h = ``half_width_m``, int w ds = 1): for a prismatic bar
+    or a wire whose section force is constant along the window this is the section force, and
+    the smooth window avoids the element-cutting error of a sharp slab. s = (x - origin).axis.
+    ``elements``: boolean mask or indices of the elements (one wire) to integrate over.
+    """
+    s, n = _station(q.x, axis, origin)
+    w = np.maximum(0.0, 1.0 - np.abs(s - station_m) / half_width_m) / half_width_m
+    snn = np.einsum("i,eqij,j->eq", n, sigma, n)
+    integrand = w * snn * q.dV
+    if elements is not None:
+        integrand = integrand[elements]
+    return float(integrand.sum())
+
+
+def max_location(values: np.ndarray, x: np.ndarray, keep: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """Maximum of quadrature-point ``values`` (ne, nq) and its location x (ne, nq, 3) over ``keep``."""
+    v = np.where(keep, values, -np.inf) if keep is not None else values
+    i = int(np.argmax(v))
+    e, k = np.unravel_index(i, v.shape)
+    if not np.isfinite(v[e, k]):
+        return float("nan"), np.full(3, np.nan)
+    return float(v[e, k]), x[e, k].copy()
+
+
+def wire_results(basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_elem: Any,
+                 axis: Sequence[float], origin: Sequence[float], *, station_m: float | None = None,
+                 half_width_m: float | None = None, end_band_m: float = 0.0,
+                 bodies: Sequence[int] | None = None, sigma: np.ndarray | None = None,
+                 intorder: int = 2) -> list[dict]:
+    """Per body: axial section force, max von Mises and max principal stress with locations.
+
+    axis/origin: strand axis (unit vector) and a point on it (e.g. the centre of end0); s is the
+    axial coordinate. station_m: where the section force is taken (default the mid-length of the
+    body's s-range); half_width_m: window half-width (default 1/10 of the s-range).
+    end_band_m: stress maxima ignore quadrature points within this distance of either end of
+    the body's s-range (Saint-Venant end effects of clamps and load introduction).
+    Returns ``[{"id", "axial_force_N", "max_von_mises_Pa", "max_von_mises_location_m",
+    "max_principal_Pa", "max_principal_location_m", "location_m"}]`` (location_m = von Mises).
+    """
+    q = quadrature(basis, intorder)
+    sig = stresses(basis, u, E_elem, nu_elem, intorder) if sigma is None else sigma
+    vm = von_mises(sig)
+    p1 = principal(sig)[..., 0]
+    s, _ = _station(q.x, axis, origin)
+    body_elem = np.asarray(body_elem)
+    ids = np.unique(body_elem) if bodies is None else np.asarray(bodies)
+    out = []
+    for b in ids:  # loop over bodies (<= 38), vectorised inside
+        emask = body_elem == b
+        if not emask.any():
+            raise ValueError(f"body {b} has no elements")
+        sb = s[emask]
+        lo, hi = float(sb.min()), float(sb.max())
+        st = 0.5 * (lo + hi) if station_m is None else float(station_m)
+        hw = 0.1 * (hi - lo) if half_width_m is None else float(half_width_m)
+        F = axial_force(q, sig, axis, origin, st, hw, emask)
+        keep = emask[:, None] & (s >= lo + end_band_m) & (s <= hi - end_band_m)
+        vmax, vloc = max_location(vm, q.x, keep)
+        pmax, ploc = max_location(p1, q.x, keep)
+        out.append({"id": int(b), "axial_force_N": F, "max_von_mises_Pa": vmax,
+                    "max_von_mises_location_m": vloc.tolist(), "location_m": vloc.tolist(),
+                    "max_principal_Pa": pmax, "max_principal_location_m": ploc.tolist(),
+                    "station_m": st, "window_half_width_m": hw})
+    return out

@@ -1,0 +1,470 @@
+"""The FE driver: a strand case + its mesh -> contact solution -> results.json / solution.vtu.
+
+``solve_case(case, mesh, axial_force_N=None, progress=True) -> FieldSolution``
+
+Steps: bodies from the mesh groups (core first, layer by layer, sheave last) and vertices shared
+between bodies duplicated (bodies are separate solids that only interact through contact);
+P2 (or P1) vector basis; stiffness (``assembly.elasticity_matrix``); contact pairs found from
+the geometry (``contact.find_pairs``) and their Gauss-point-to-surface gap operators; supports
+and end plate (``bcs``); active-set Newton (``newton``); post-processing (``post``) with the
+Hertz estimate from the FE line load (``ropefem.reference.hertz``) and validity flags.
+"""
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ropefem.io import write_json
+from ropefem.progress import status
+from ropefem.schema import CaseError
+
+__all__ = ["solve_case", "FieldSolution", "NewtonError", "separate_bodies", "body_layout"]
+
+_WIRE = re.compile(r"^wire_(\d+)_(\d+)$")
+
+
+class NewtonError(RuntimeError):
+    """The contact iteration did not converge (active set or residual); carries the history."""
+
+    def __init__(self, message: str, history: list[dict]):
+        self.history = history
+        tail = "; ".join(f"it {h['iteration']}: active {h['active']} changed {h['changed']} res {h['residual']:.2e}"
+                         for h in history[-4:])
+        super().__init__(f"{message} | {tail}")
+
+
+def body_layout(mesh) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """Body id per element and the body list [{id, name, layer, index, kind}] from the
+    subdomain names ``wire_<layer>_<index>`` and ``sheave`` (id order: core, layers, sheave)."""
+    bodies = []
+    for name in mesh.subdomains:
+        m = _WIRE.match(name)
+        if m:
+            bodies.append({"name": name, "layer": int(m.group(1)), "index": int(m.group(2)), "kind": "wire"})
+        elif name == "sheave":
+            bodies.append({"name": name, "layer": -1, "index": 0, "kind": "sheave"})
+    bodies.sort(key=lambda b: (b["kind"] == "sheave", b["layer"], b["index"]))
+    body = np.full(mesh.t.shape[1], -1, dtype=np.int64)
+    for k, b in enumerate(bodies):
+        b["id"] = k
+        body[mesh.subdomains[b["name"]]] = k
+    if np.any(body < 0):
+        raise CaseError("mesh", f"{int(np.sum(body < 0))} elements", "every element in a wire_* or sheave group",
+                        "elements outside the bodies")
+    return body, bodies
+
+
+def separate_bodies(mesh, body_elem: np.ndarray):
+    """Duplicate vertices shared by elements of different bodies (gmsh merges coincident points,
+    e.g. where two wires touch at a vertex), remapping subdomains and boundaries."""
+    from skfem import MeshTet
+
+    nv = mesh.p.shape[1]
+    key = body_elem[None, :] * nv + mesh.t
+    uk, inv = np.unique(key.ravel(), return_inverse=True)
+    if uk.size == nv and np.all(uk % nv == np.arange(nv)):
+        return mesh, 0
+    newt = inv.reshape(mesh.t.shape)
+    m2 = MeshTet(np.ascontiguousarray(mesh.p[:, uk % nv]), newt, sort_t=False)
+    N = np.int64(uk.size)
+
+    def fkey(tri):
+        s = np.sort(tri, axis=0).astype(np.int64)
+        return (s[0] * N + s[1]) * N + s[2]
+
+    allk = fkey(m2.facets)
+    order = np.argsort(allk)
+    bnd = {}
+    for name, fac in (mesh.boundaries or {}).items():
+        fac = np.asarray(fac, dtype=np.int64)
+        owner = body_elem[mesh.f2t[0, fac]]
+        tri = np.searchsorted(uk, owner[None, :] * nv + mesh.facets[:, fac])
+        k = fkey(tri)
+        pos = np.searchsorted(allk[order], k)
+        bnd[name] = np.sort(order[np.clip(pos, 0, order.size - 1)])
+    m2 = m2.with_boundaries(bnd).with_subdomains({k: np.asarray(v) for k, v in mesh.subdomains.items()})
+    return m2, int(uk.size - nv)
+
+
+def _sig(x: Any, digits: int = 7) -> Any:
+    """Round floats to ``digits`` significant digits (stable, byte-identical JSON)."""
+    if isinstance(x, dict):
+        return {k: _sig(v, digits) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_sig(v, digits) for v in x]
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        if not math.isfinite(v):
+            return None
+        return float(f"{v:.{digits}g}")
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+@dataclass
+class FieldSolution:
+    """Results (results.json content), timings and the fields for the VTU output."""
+
+    results: dict[str, Any]
+    timings: dict[str, float]
+    basis: Any = field(repr=False, default=None)
+    u: np.ndarray | None = field(repr=False, default=None)
+    body_elem: np.ndarray | None = field(repr=False, default=None)
+    E_elem: np.ndarray | None = field(repr=False, default=None)
+    nu_elem: np.ndarray | None = field(repr=False, default=None)
+    layer_elem: np.ndarray | None = field(repr=False, default=None)
+    contact: Any = field(repr=False, default=None)
+    sigma: np.ndarray | None = field(repr=False, default=None)
+
+    def write(self, out_dir: str | Path) -> None:
+        """solution.vtu (volume), contact.vtu (slave contact facets: pressure, gap),
+        results.json (deterministic), timings.json."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        if self.basis is not None:
+            from .vtu import solution_vtu, write_vtu
+
+            solution_vtu(out / "solution.vtu", self.basis, self.u, self.body_elem, self.E_elem, self.nu_elem,
+                         cell_data={"wire_id": self.body_elem.astype(np.int32),
+                                    "layer_id": self.layer_elem.astype(np.int32)}, sigma=self.sigma)
+            op = self.contact
+            if op is not None and op.nrows:
+                mesh = self.basis.mesh
+                p = op.pressure(self.u)
+                g = op.gap(self.u)
+                fac = np.concatenate([r.slave_facet for r in op.pairs])
+                uf, inv = np.unique(fac, return_inverse=True)
+                wsum = np.bincount(inv, weights=op.w)
+                pf = np.bincount(inv, weights=op.w * p) / wsum
+                gf = np.bincount(inv, weights=op.w * g) / wsum
+                pair = np.bincount(inv, weights=op.row_pair.astype(float)) / np.bincount(inv)
+                verts = mesh.facets[:, uf]
+                uv, vinv = np.unique(verts.ravel(), return_inverse=True)
+                write_vtu(out / "contact.vtu", mesh.p[:, uv].T, vinv.reshape(3, -1).T,
+                          cell_data={"contact_pressure": pf, "gap": gf, "pair": np.rint(pair).astype(np.int32)},
+                          cell_type="triangle")
+        write_json(out / "results.json", self.results)
+        write_json(out / "timings.json", self.timings)
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _material(case: dict, bodies: list[dict], body_elem: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    mat = case["material"]
+    kinds = np.array([b["kind"] == "sheave" for b in bodies])
+    sheave = kinds[body_elem]
+    E = np.where(sheave, mat["sheave_youngs_modulus_Pa"], mat["youngs_modulus_Pa"]).astype(float)
+    nu = np.where(sheave, mat["sheave_poisson_ratio"], mat["poisson_ratio"]).astype(float)
+    rho = np.full(body_elem.size, mat["density_kg_m3"], dtype=float)
+    return E, nu, rho
+
+
+def _strand_coordinate(x: np.ndarray, info: dict) -> np.ndarray:
+    """A monotone coordinate (m) along the strand: the axis for straight strands; for a sheave the
+    arc length at the pitch radius of the angle about the sheave axis (from end0's side)."""
+    pl = info.get("placement", {})
+    e0 = info["ends"]["end0"]
+    if pl.get("kind") == "sheave" and pl.get("sheave_center_m") is not None:
+        c = np.asarray(pl["sheave_center_m"], float)
+        ax = np.asarray(pl["sheave_axis"], float)
+        ax /= np.linalg.norm(ax)
+        r0 = np.asarray(e0["point_m"], float) - c
+        r0 -= (r0 @ ax) * ax
+        r0 /= np.linalg.norm(r0)
+        r1 = np.cross(ax, r0)
+        v = x - c
+        ang = np.arctan2(v @ r1, v @ r0)
+        t1 = np.asarray(info["ends"]["end1"]["point_m"], float) - c
+        if float(np.arctan2(t1 @ r1, t1 @ r0)) < 0:
+            ang = -ang
+        ang = np.mod(ang + 0.5 * np.pi, 2 * np.pi) - 0.5 * np.pi
+        return ang * float(pl.get("pitch_radius_m") or np.linalg.norm(info["ends"]["end0"]["point_m"]))
+    a = -np.asarray(e0["axis"], float)
+    return (x - np.asarray(e0["point_m"], float)) @ a
+
+
+def _end_distance(x: np.ndarray, info: dict) -> np.ndarray:
+    """Distance (m) of points from the nearer end plane (inward)."""
+    d = []
+    for e in ("end0", "end1"):
+        p = np.asarray(info["ends"][e]["point_m"], float)
+        a = np.asarray(info["ends"][e]["axis"], float)
+        d.append((p - x) @ a)
+    return np.minimum(*d)
+
+
+def _strand_length(info: dict) -> float:
+    pl = info.get("placement", {})
+    if pl.get("kind") == "sheave":
+        R = float(pl.get("pitch_radius_m") or 0.5 * pl["sheave_pitch_diameter_m"])
+        return 2 * float(pl["tangent_length_m"]) + float(pl["wrap_angle_rad"]) * R
+    p0 = np.asarray(info["ends"]["end0"]["point_m"], float)
+    p1 = np.asarray(info["ends"]["end1"]["point_m"], float)
+    return float(np.linalg.norm(p1 - p0))
+
+
+def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfaces: list, h_bin: float) -> tuple[list, list]:
+    from ropefem.reference.hertz import line_contact
+
+    p = op.pressure(u)
+    out, flags = [], []
+    for k, rows in enumerate(op.pairs):
+        sel = op.row_pair == k
+        pk, wk, xk = p[sel], op.w[sel], rows.x
+        force = float(np.sum(pk * wk))
+        s_slave, s_master = rows.surfaces
+        rec: dict[str, Any] = {"pair": [int(rows.pair[0]), int(rows.pair[1])], "names": list(rows.names),
+                               "contact_force_N": force, "penalty_Pa_per_m": rows.penalty_Pa_per_m,
+                               "candidate_points": int(sel.sum()), "active_points": int(np.sum(pk > 0)),
+                               "max_initial_overlap_adjusted_m": rows.max_adjusted_overlap_m}
+        if force <= 0:
+            rec.update(line_load_N_per_m=0.0, line_load_max_N_per_m=0.0, peak_pressure_Pa=0.0,
+                       hertz_peak_pressure_Pa=0.0, hertz_half_width_m=0.0, hertz_max_von_mises_Pa=0.0)
+            out.append(rec)
+            continue
+        # facet-averaged pressure (the raw Gauss-point peak is noisy)
+        uf, inv = np.unique(rows.slave_facet, return_inverse=True)
+        pf = np.bincount(inv, weights=pk * wk) / np.bincount(inv, weights=wk)
+        # line load: force per length of the contact line in bins along the strand, away from the ends
+        s = _strand_coordinate(xk, info)
+        mid = (_end_distance(xk, info) >= band_m) & (pk > 0)
+        q_mean = q_max = 0.0
+        if mid.any():
+            nb = max(1, int(math.ceil((s[mid].max() - s[mid].min()) / h_bin)))
+            edges = np.linspace(s[mid].min(), s[mid].max() + 1e-12, nb + 1)
+            ib = np.clip(np.searchsorted(edges, s[mid], side="right") - 1, 0, nb - 1)
+            Fb = np.bincount(ib, weights=(pk * wk)[mid], minlength=nb)
+            cnt = np.bincount(ib, weights=(pk * wk)[mid], minlength=nb)
+            cen = np.stack([np.bincount(ib, weights=(pk * wk)[mid] * xk[mid, c], minlength=nb) for c in range(3)], 1)
+            ok = cnt > 0
+            cen[ok] /= cnt[ok, None]
+            c_ok = cen[ok]
+            if c_ok.shape[0] >= 2:
+                seg = np.linalg.norm(np.diff(c_ok, axis=0), axis=1)
+                L = float(seg.sum()) * c_ok.shape[0] / (c_ok.shape[0] - 1)
+                q_mean = float(Fb.sum()) / L
+                lb = np.empty(c_ok.shape[0])
+                lb[1:-1] = 0.5 * (seg[1:] + seg[:-1])
+                lb[0], lb[-1] = seg[0], seg[-1]
+                q_max = float(np.max(Fb[ok] / lb))
+        rec.update(line_load_N_per_m=q_mean, line_load_max_N_per_m=q_max, peak_pressure_Pa=float(pf.max()))
+        R1 = s_slave.radius_m
+        R2 = s_master.radius_m if s_master is not None else None
+        if q_mean > 0 and R1 and R2:
+            hz = line_contact(q_mean, R1, R2, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
+            rec.update(hertz_peak_pressure_Pa=hz.peak_pressure_Pa, hertz_half_width_m=hz.half_width_m,
+                       hertz_max_von_mises_Pa=hz.max_von_mises_Pa, hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m)
+            if hz.max_von_mises_Pa > mat["yield_strength_Pa"]:
+                flags.append({"where": f"contact {rows.names[0]}/{rows.names[1]}", "quantity": "hertz_max_von_mises_Pa",
+                              "reason": "Hertz subsurface von Mises above the yield strength: local plasticity, "
+                                        "linear elasticity not valid there",
+                              "yield_strength_Pa": mat["yield_strength_Pa"]})
+                rec["hertz_max_von_mises_Pa"] = None
+        else:
+            rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
+        out.append(rec)
+    return out, flags
+
+
+# --------------------------------------------------------------------------- driver
+
+def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = None, progress: bool = True) -> FieldSolution:
+    """Solve a validated strand case on its ``geometry.StrandMesh`` (see INTERFACES.md).
+
+    ``axial_force_N`` overrides ``case['load']['axial_force_N']``.  Raises ``NewtonError`` when the
+    contact iteration does not converge and ``SolverError`` when a linear solve fails.
+    """
+    from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector
+
+    from . import bcs, contact
+    from .assembly import body_force_vector, elasticity_matrix
+    from .newton import solve_contact
+    from .post import axial_force, quadrature, stresses, von_mises
+    from .solvers import get_solver, rigid_body_modes
+
+    say = status if progress else (lambda *_a, **_k: None)
+    T: dict[str, float] = {}
+    t0 = time.perf_counter()
+    ct, sv, ld, mat = case["contact"], case["solver"], case["load"], case["material"]
+    if ct["friction"]:
+        raise CaseError("contact.friction", True, "false (Coulomb friction is not implemented yet)", "not implemented")
+    info = mesh.info
+    skm = mesh.load_skfem()
+    body_elem, bodies = body_layout(skm)
+    skm, ndup = separate_bodies(skm, body_elem)
+    order = int(sv["order"])
+    basis = Basis(skm, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()), intorder=2)
+    E_elem, nu_elem, rho = _material(case, bodies, body_elem)
+    T["setup_s"] = time.perf_counter() - t0
+    say(f"solve: {len(bodies)} bodies, P{order}, {basis.N} DOFs")
+
+    t = time.perf_counter()
+    K = elasticity_matrix(basis, E_elem, nu_elem)
+    f = np.zeros(basis.N)
+    if ld["gravity"]:
+        f += body_force_vector(basis, rho)
+    T["assembly_s"] = time.perf_counter() - t
+
+    # ---- contact surfaces and pairs
+    t = time.perf_counter()
+    E_w, nu_w = mat["youngs_modulus_Pa"], mat["poisson_ratio"]
+    wires_info = {w["name"]: w for w in info.get("wires", [])}
+    surfaces = []
+    for b in bodies:
+        if b["kind"] == "wire":
+            fac = skm.boundaries.get(f"{b['name']}_lateral")
+            d = wires_info.get(b["name"], {}).get("diameter_m")
+            if fac is not None and len(fac):
+                surfaces.append(contact.Surface(b["name"], b["id"], np.asarray(fac), E_w, nu_w,
+                                                0.5 * d if d else None, "wire"))
+        else:
+            fac = skm.boundaries.get("sheave_groove")
+            rg = (info.get("placement") or {}).get("groove_radius_m")
+            if fac is not None and len(fac):
+                surfaces.append(contact.Surface("sheave_groove", b["id"], np.asarray(fac),
+                                                mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
+                                                -rg if rg else None, "sheave"))
+    all_f = np.concatenate([s.facets for s in surfaces])
+    h = contact._mean_edge(skm, all_f)
+    search = ct.get("search_distance_m") or 0.5 * h
+    nrm, ar = contact.outward_normals(skm, all_f)
+    vn = contact.vertex_normals(skm, all_f, nrm, ar)
+    pairs = contact.find_pairs(skm, surfaces, search)
+    rows = []
+    for i, j in pairs:
+        r = contact.build_pair(skm, basis, surfaces[i], surfaces[j], search_m=search,
+                               penalty_factor=ct["penalty_factor"], order=order, curvature=ct.get("curvature_correction", True),
+                               vn=vn)
+        if r is not None:
+            rows.append(r)
+    op = contact.assemble_operator(rows, basis.N)
+    T["contact_search_s"] = time.perf_counter() - t
+    say(f"solve: {len(op.pairs)} contact pairs, {op.nrows} contact points, search distance {search * 1e3:.3g} mm")
+
+    # ---- supports, loads, Newton
+    ctl, bc_meta = bcs.strand_controls(basis, info, ld, axial_force_N)
+    opts: dict[str, Any] = {"rtol": sv["rtol"]}
+    if sv["linear_solver"] != "direct":
+        opts["B"] = rigid_body_modes(basis)
+    solver = get_solver(sv["linear_solver"], **opts)
+
+    def prog(rec):
+        say(f"newton {rec['iteration']}: active {rec['active']} (changed {rec['changed']}), "
+            f"residual {rec['residual']:.2e}")
+
+    res = solve_contact(K, f, op, ctl, solver, max_iter=sv["max_newton_iterations"], rtol=sv.get("newton_rtol", 1e-6),
+                        progress=prog)
+    T["newton_assembly_s"] = res.timings["assembly_s"]
+    T["solve_s"] = res.timings["solve_s"]
+    if not res.converged:
+        raise NewtonError(f"contact Newton did not converge in {res.iterations} iterations", res.history)
+    u = res.u
+
+    # ---- post-processing
+    t = time.perf_counter()
+    sig = stresses(basis, u, E_elem, nu_elem, 2)
+    vm = von_mises(sig)
+    q = quadrature(basis, 2)
+    strand_d = float(info.get("strand_diameter_m") or 0.0)
+    L = _strand_length(info)
+    band = min(2.0 * strand_d, 0.25 * L) if strand_d else 0.1 * L
+    dist_end = _end_distance(q.x.reshape(-1, 3), info).reshape(q.dV.shape)
+    straight = (info.get("placement") or {}).get("kind", "straight") == "straight"
+    e0 = info["ends"]["end0"]
+    axis = -np.asarray(e0["axis"], float)
+    origin = np.asarray(e0["point_m"], float)
+    s_q = _strand_coordinate(q.x.reshape(-1, 3), info).reshape(q.dV.shape)
+    s_mid = 0.5 * L if straight else float(np.median(s_q))
+    ys = mat["yield_strength_Pa"]
+    wires, flags = [], []
+    for b in bodies:
+        emask = body_elem == b["id"]
+        if b["kind"] == "wire":
+            if straight:
+                F = axial_force(q, sig, axis, origin, s_mid, max(h, 0.05 * L), emask)
+            else:
+                # section at mid-wrap, normal = strand tangent there (finite difference of the coordinate)
+                xm = q.x[emask].reshape(-1, 3)
+                sm = s_q[emask].ravel()
+                near = np.abs(sm - s_mid) < 2 * h
+                c = xm[near].mean(axis=0)
+                tdir = np.linalg.lstsq(np.c_[sm[near] - s_mid, np.ones(near.sum())], xm[near] - c, rcond=None)[0][0]
+                tdir /= np.linalg.norm(tdir)
+                F = axial_force(q, sig, tdir, c, 0.0, max(h, 0.02 * L), emask)
+        else:
+            F = None
+        keep = emask[:, None] & (dist_end >= band)
+        if not keep.any():
+            keep = emask[:, None] & np.ones_like(dist_end, dtype=bool)
+        vals = np.where(keep, vm, -np.inf)
+        i = int(np.argmax(vals))
+        e, k = np.unravel_index(i, vals.shape)
+        vmax, loc = float(vm[e, k]), q.x[e, k]
+        allmax = float(np.max(np.where(emask[:, None], vm, -np.inf)))
+        rec = {"id": b["id"], "name": b["name"], "layer": b["layer"], "axial_force_N": F,
+               "max_von_mises_Pa": vmax, "location_m": loc.tolist()}
+        if vmax > ys:
+            flags.append({"where": b["name"], "quantity": "max_von_mises_Pa",
+                          "reason": "von Mises above the yield strength: linear elasticity not valid",
+                          "yield_strength_Pa": ys, "location_m": loc.tolist()})
+            rec["max_von_mises_Pa"] = None
+        elif allmax > ys:
+            flags.append({"where": f"{b['name']} end zone (within {band:.3g} m of an end)", "quantity": "max_von_mises_Pa",
+                          "reason": "von Mises above the yield strength at the clamped/loaded end (boundary-condition "
+                                    "artefact); linear elasticity not valid there", "yield_strength_Pa": ys})
+        wires.append(rec)
+    layer_of = np.array([b["layer"] for b in bodies])
+    pair_res, pflags = _pair_results(op, u, info, band, mat, [r.surfaces for r in op.pairs], 2 * h)
+    flags += pflags
+    U = res.amplitudes.get("axial", 0.0)
+    total_contact = float(np.sum(op.pressure(u) * op.w)) if op.nrows else 0.0
+    out = {
+        "case": case.get("name"),
+        "dofs": int(basis.N), "order": order, "elements": int(skm.t.shape[1]),
+        "bodies": len(bodies), "duplicated_shared_vertices": ndup,
+        "newton_iterations": res.iterations, "converged": res.converged,
+        "newton_history": [{k: v for k, v in h_.items()} for h_ in res.history],
+        "applied_axial_force_N": ctl.value[0] if ctl.kind[0] == "force" else res.reactions["axial"],
+        "reaction_force_N": res.reactions["axial"],
+        "axial_displacement_m": U,
+        "strand_length_m": L,
+        "axial_strain": U / L,
+        "end_torque_Nm": res.reactions.get("twist", 0.0),
+        "end_rotation_rad": res.amplitudes.get("twist", 0.0),
+        "end_rotation": ld["end_rotation"],
+        "wires": wires, "contact_pairs": pair_res, "flags": flags,
+        "contact": {"pairs_found": len(pairs), "pairs_built": len(op.pairs), "points": op.nrows,
+                    "search_distance_m": search, "penalty_factor": ct["penalty_factor"],
+                    "penalty_Pa_per_m": sorted({r.penalty_Pa_per_m for r in op.pairs}),
+                    "total_normal_force_N": total_contact,
+                    "formulation": "Gauss-point-to-surface penalty, one pass (slave = higher body id; sheave master), "
+                                   "frictionless, small sliding"},
+        "evaluation": {"end_band_m": band, "section_station_m": s_mid, "element_size_m": h},
+        "supports": bc_meta,
+        "linear_solver": sv["linear_solver"],
+    }
+    if straight:
+        # strain in the middle of the strand from the core's mean axial displacement (no end effects)
+        core = np.nonzero(body_elem == 0)[0]
+        from .post import vertex_displacement
+
+        uv = vertex_displacement(basis, u)
+        vid = np.unique(skm.t[:, core])
+        s_v = (skm.p[:, vid].T - origin) @ axis
+        ua = uv[vid] @ axis
+        lo, hi = np.abs(s_v - 0.25 * L) < 0.05 * L, np.abs(s_v - 0.75 * L) < 0.05 * L
+        if lo.any() and hi.any():
+            out["axial_strain_mid"] = float((ua[hi].mean() - ua[lo].mean()) / (s_v[hi].mean() - s_v[lo].mean()))
+    T["post_s"] = time.perf_counter() - t
+    T["total_s"] = time.perf_counter() - t0
+    results = _sig(out)
+    return FieldSolution(results=results, timings={k: round(v, 3) for k, v in T.items()}, basis=basis, u=u,
+                         body_elem=body_elem, E_elem=E_elem, nu_elem=nu_elem, layer_elem=layer_of[body_elem],
+                         contact=op, sigma=sig)

@@ -1,0 +1,94 @@
+"""Small gmsh meshes of verification problems (used by tests/test_contact_* and bench/verify_*).
+
+* :func:`hertz_cylinders_mesh`: two quarter-cylinders touching along a generatrix, extruded by
+  one element layer (plane strain with u_z = 0 on both faces), refined at the contact line.
+* :func:`rod_mesh`: a straight round bar along x.
+All lengths in m.  ``General.NumThreads = 1`` for reproducible meshes.
+"""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["hertz_cylinders_mesh", "rod_mesh", "classify_boundary"]
+
+
+def _gmsh():
+    import gmsh
+
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    return gmsh
+
+
+def _load(gmsh):
+    import skfem
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "m.msh"
+        gmsh.write(str(p))
+        gmsh.finalize()
+        return skfem.MeshTet.load(str(p))
+
+
+def hertz_cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, h_coarse_m: float,
+                         fine_radius_m: float, growth: float = 0.25, gap_m: float = 1e-9):
+    """Bodies 'bottom' (centre (0, -R)) and 'top' (centre (0, R + gap)), x >= 0 halves (symmetry
+    x = 0), touching at the origin line along z; flat faces y = -R and y = R + gap; z in
+    [0, thickness]. Element size h_fine within ``fine_radius_m`` of the contact line, then
+    growing by ``growth`` per unit distance up to h_coarse. The tiny ``gap_m`` keeps gmsh from
+    sharing the nodes of the touching line between the bodies."""
+    gmsh = _gmsh()
+    occ = gmsh.model.occ
+    R = R_m
+    d1 = occ.addDisk(0, -R, 0, R, R)
+    r1 = occ.addRectangle(0, -R, 0, R, R)
+    b, _ = occ.intersect([(2, d1)], [(2, r1)])
+    d2 = occ.addDisk(0, R + gap_m, 0, R, R)
+    r2 = occ.addRectangle(0, gap_m, 0, R, R)
+    t, _ = occ.intersect([(2, d2)], [(2, r2)])
+    occ.synchronize()
+    e1 = occ.extrude(b, 0, 0, thickness_m, numElements=[1])
+    e2 = occ.extrude(t, 0, 0, thickness_m, numElements=[1])
+    occ.synchronize()
+    f = gmsh.model.mesh.field.add("MathEval")
+    gmsh.model.mesh.field.setString(f, "F", f"Min({h_coarse_m:.9f}, {h_fine_m:.9f} + {growth:.9f}*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))")
+    gmsh.model.mesh.field.setAsBackgroundMesh(f)
+    gmsh.model.addPhysicalGroup(3, [x[1] for x in e1 if x[0] == 3], name="bottom")
+    gmsh.model.addPhysicalGroup(3, [x[1] for x in e2 if x[0] == 3], name="top")
+    gmsh.model.mesh.generate(3)
+    return _load(gmsh)
+
+
+def rod_mesh(radius_m: float, length_m: float, h_m: float, name: str = "rod"):
+    """Straight round bar along +x from x = 0 to length_m, centre line y = z = 0."""
+    gmsh = _gmsh()
+    occ = gmsh.model.occ
+    v = occ.addCylinder(0, 0, 0, length_m, 0, 0, radius_m)
+    occ.synchronize()
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h_m)
+    gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h_m)
+    gmsh.model.addPhysicalGroup(3, [v], name=name)
+    gmsh.model.mesh.generate(3)
+    return _load(gmsh)
+
+
+def classify_boundary(mesh, tests: dict) -> dict[str, np.ndarray]:
+    """Boundary facets by predicates on the facet midpoints: {name: f(x, y, z) -> bool mask}.
+    Facets are assigned to the first matching name; unmatched ones go to 'other'."""
+    bf = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, bf]].mean(axis=1)
+    left = np.ones(bf.size, dtype=bool)
+    out = {}
+    for name, fn in tests.items():
+        m = fn(*mid) & left
+        out[name] = bf[m]
+        left &= ~m
+    out["other"] = bf[left]
+    return out

@@ -1,0 +1,551 @@
+"""The whole pipeline for one strand case: dynamics -> mesh -> FE at the load levels -> fatigue.
+
+Every artifact is cached by a content hash of exactly the inputs it depends on
+(:func:`ropefem.cache.content_hash`), so a re-run — or another case of a batch that differs only
+in the load — reuses the load history, the mesh and each level's solution:
+
+=============  ==============================================================  ===================
+artifact       key payload                                                     cache folder
+=============  ==============================================================  ===================
+load history   the validated machine case (without its file path), or the     ``loads/<key>/``
+               bytes of ``duty_cycle.loads_csv``
+mesh           ``[strand]``, ``[placement]``, ``[mesh]``                       ``mesh/`` (stage 2)
+solution       mesh key + ``[material]``, ``[load]`` (force = level),          ``solutions/<key>/``
+               ``[contact]``, ``[solver]``
+=============  ==============================================================  ===================
+
+Cached folders are published atomically (written under a temporary name, then renamed) and
+built under an exclusive file lock per key, so concurrent batch workers never build the same
+artifact twice nor read a half-written one.  The output folder is assembled under a temporary
+name beside ``out_dir`` and renamed into place at the end: a failed run leaves no half-written
+output, and invalid input (a :class:`~ropefem.schema.CaseError`, raised before any stage
+writes) leaves nothing at all.
+
+Stages are looked up in :data:`STAGES` (name -> ``"module:attribute"``) when used, so a build
+without one of them stops with :class:`StageUnavailable` naming it instead of a traceback.
+``$ROPEFEM_STAGES`` may name a module whose own ``STAGES`` dict overrides entries (used by the
+tests to run the batch machinery with cheap stand-in stages).
+"""
+from __future__ import annotations
+
+import copy
+import fcntl
+import importlib
+import json
+import os
+import shutil
+import tempfile
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from . import __version__
+from .cache import cache_root, content_hash
+from .io import write_json
+from .progress import stage as stage_timer
+from .progress import status
+from .schema import CaseError
+
+__all__ = [
+    "STAGES", "StageUnavailable", "get_stage", "required_stages", "check_stages",
+    "Prepared", "RunResult", "prepare", "run_case", "run", "mesh_key", "solution_key", "loads_key",
+    "case_key", "file_lock", "publish_dir", "strip_timings",
+]
+
+#: stage function -> "module:attribute" (see INTERFACES.md)
+STAGES: dict[str, str] = {
+    "load_machine_case": "ropefem.case:load_machine_case",
+    "simulate": "dynamics:simulate",
+    "build_mesh": "geometry:build_mesh",
+    "solve_case": "ropefem.fem:solve_case",
+    "load_levels": "ropefem.fatigue:load_levels",
+    "assess": "ropefem.fatigue:assess",
+}
+
+#: which stage (for messages) each function belongs to
+_STAGE_OF = {"load_machine_case": "dynamics", "simulate": "dynamics", "build_mesh": "geometry",
+             "solve_case": "FE", "load_levels": "fatigue", "assess": "fatigue"}
+
+#: keys that carry wall-clock time; kept out of deterministic result files
+_TIMING_KEYS = {"time_s", "timings", "wall_s", "elapsed_s"}
+
+
+class StageUnavailable(RuntimeError):
+    """A stage this case needs is not part of this build (not written yet, or failed to import)."""
+
+    def __init__(self, name: str, ref: str, reason: str):
+        self.name, self.ref, self.reason = name, ref, reason
+        super().__init__(f"the {_STAGE_OF.get(name, name)} stage is not available in this build "
+                         f"({ref}: {reason})")
+
+
+def _overrides() -> dict[str, Any]:
+    mod = os.environ.get("ROPEFEM_STAGES", "")
+    if not mod:
+        return {}
+    return dict(getattr(importlib.import_module(mod), "STAGES", {}))
+
+
+def get_stage(name: str) -> Callable[..., Any]:
+    """The callable for stage function ``name`` (a key of :data:`STAGES`)."""
+    over = _overrides()
+    if name in over and callable(over[name]):
+        return over[name]
+    ref = over.get(name, STAGES[name])
+    module, _, attr = ref.partition(":")
+    try:
+        fn = getattr(importlib.import_module(module), attr)
+    except ModuleNotFoundError as exc:
+        raise StageUnavailable(name, ref, f"module {exc.name} not found") from None
+    except AttributeError:
+        raise StageUnavailable(name, ref, f"{module} has no {attr!r} yet") from None
+    except ImportError as exc:  # a stage that exists but cannot load (missing system library, ...)
+        raise StageUnavailable(name, ref, str(exc).splitlines()[0]) from None
+    return fn
+
+
+def has_duty_cycle(case: dict[str, Any]) -> bool:
+    dc = case["duty_cycle"]
+    return bool(dc["machine_case"] or dc.get("loads_csv"))
+
+
+def required_stages(case: dict[str, Any], stages: str = "full") -> list[str]:
+    """Stage functions ``case`` needs: mesh + solve always; dynamics + fatigue with a duty cycle.
+
+    ``stages="solve"`` runs only mesh + one solve at ``load.axial_force_N`` (batch load sweeps).
+    """
+    names = ["build_mesh", "solve_case"]
+    if stages == "full" and has_duty_cycle(case):
+        dyn = [] if case["duty_cycle"].get("loads_csv") else ["load_machine_case", "simulate"]
+        names = [*dyn, *names, "load_levels", "assess"]
+    return names
+
+
+def check_stages(case: dict[str, Any], stages: str = "full") -> None:
+    """Raise :class:`StageUnavailable` for the first stage the case needs that is missing."""
+    for name in required_stages(case, stages):
+        get_stage(name)
+
+
+# ----------------------------------------------------------------------------- hashing
+
+def _public(d: Any) -> Any:
+    """``d`` without private keys (``_path`` ...) at any depth: hashes must not see file paths."""
+    if isinstance(d, dict):
+        return {k: _public(v) for k, v in d.items() if not k.startswith("_")}
+    if isinstance(d, list):
+        return [_public(v) for v in d]
+    return d
+
+
+def loads_key(source: dict[str, Any]) -> str:
+    """Key of a load history from its source (see :func:`load_source`)."""
+    return content_hash("loads", _public(source))
+
+
+def mesh_key(case: dict[str, Any]) -> str:
+    return content_hash("mesh", {k: case[k] for k in ("strand", "placement", "mesh")})
+
+
+def solution_key(case: dict[str, Any], axial_force_N: float | None) -> str:
+    load = dict(case["load"])
+    if axial_force_N is not None:
+        load["axial_force_N"], load["axial_displacement_m"] = float(axial_force_N), None
+    payload = {"mesh": mesh_key(case), "load": load,
+               **{k: case[k] for k in ("material", "contact", "solver")}}
+    return content_hash("solution", payload)
+
+
+def case_key(case: dict[str, Any], source: dict[str, Any] | None = None, stages: str = "full") -> str:
+    """Content id of a whole case: its physics tables, its load source (machine case content
+    or load-history file content, not their paths), the stages run."""
+    body = {k: v for k, v in _public(case).items() if k not in ("name", "description")}
+    if stages == "full" and has_duty_cycle(case):
+        body["duty_cycle"] = dict(body["duty_cycle"], machine_case=None, loads_csv=None,
+                                  source=_public(source) if source else None)
+    else:
+        body.pop("duty_cycle", None)
+    return content_hash("case", {"case": body, "stages": stages})
+
+
+# ----------------------------------------------------------------------------- file helpers
+
+@contextmanager
+def file_lock(path: Path) -> Iterator[None]:
+    """Exclusive advisory lock (``flock``) on ``path``; blocks until it is free."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _staging_dir(final: Path) -> Path:
+    final.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
+
+
+def publish_dir(staging: Path, final: Path) -> Path:
+    """Move the finished folder ``staging`` to ``final`` (replacing an older one)."""
+    old = None
+    if final.exists():
+        old = final.parent / f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}"
+        os.replace(final, old)
+    os.replace(staging, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+@contextmanager
+def staged(final: Path) -> Iterator[Path]:
+    """Yield a temporary folder beside ``final``; publish it there on success, drop it on error."""
+    tmp = _staging_dir(final)
+    try:
+        yield tmp
+        publish_dir(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    """Copy ``src`` into ``dst`` with hard links where possible (cached files are never modified
+    in place — every writer replaces them atomically — so sharing inodes is safe)."""
+    dst.mkdir(parents=True, exist_ok=True)
+    for item in sorted(src.iterdir()):
+        target = dst / item.name
+        if item.is_dir():
+            _link_tree(item, target)
+            continue
+        try:
+            os.link(item, target)
+        except OSError:
+            shutil.copy2(item, target)
+
+
+def strip_timings(obj: Any) -> Any:
+    """``obj`` without wall-clock keys (``time_s``, ``timings``...), for deterministic files."""
+    if isinstance(obj, dict):
+        return {k: strip_timings(v) for k, v in obj.items() if k not in _TIMING_KEYS}
+    if isinstance(obj, (list, tuple)):
+        return [strip_timings(v) for v in obj]
+    return obj
+
+
+# ----------------------------------------------------------------------------- cached stages
+
+def _cached_history(source: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str, bool]:
+    """The load history of ``source`` from the cache, simulating (or reading) it first if needed."""
+    from dynamics.history import LoadHistory
+
+    key = loads_key(source)
+    folder = cache / "loads" / key
+    hit = (folder / "loads.csv").is_file()
+    if not hit:
+        with file_lock(cache / "locks" / f"loads-{key}.lock"):
+            if not (folder / "loads.csv").is_file():
+                if source["kind"] == "csv":
+                    hist = _read_loads_csv(Path(source["_path"]))
+                else:
+                    hist = get_stage("simulate")(source["machine"], progress=progress)
+                with staged(folder) as tmp:
+                    hist.write_csv(tmp / "loads.csv")
+                    write_json(tmp / "meta.json", hist.meta)
+    meta = json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else {}
+    # read back from the CSV even on a miss, so a cached and a fresh run use identical numbers
+    return LoadHistory.read_csv(folder / "loads.csv", meta=meta), key, hit
+
+
+def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str]:
+    key = mesh_key(case)
+    # stage 2 caches by its own geometry hash; the lock keeps concurrent workers from meshing
+    # the same geometry twice (the second one waits, then finds the cached file)
+    with file_lock(cache / "locks" / f"mesh-{key}.lock"):
+        mesh = get_stage("build_mesh")(case, cache_dir=cache, progress=progress)
+    return mesh, key
+
+
+def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cache: Path,
+                     progress: bool) -> tuple[Path, str, bool]:
+    """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve."""
+    key = solution_key(case, force_N)
+    folder = cache / "solutions" / key
+    hit = (folder / "results.json").is_file()
+    if not hit:
+        with file_lock(cache / "locks" / f"solution-{key}.lock"):
+            if not (folder / "results.json").is_file():
+                sol = get_stage("solve_case")(case, mesh, axial_force_N=force_N, progress=progress)
+                with staged(folder) as tmp:
+                    sol.write(tmp)
+                    if not (tmp / "timings.json").is_file():
+                        write_json(tmp / "timings.json", getattr(sol, "timings", {}))
+            else:
+                hit = True
+    return folder, key, hit
+
+
+# ----------------------------------------------------------------------------- the pipeline
+
+@dataclass
+class Prepared:
+    """A validated case with everything that must succeed before any output is written."""
+
+    case: dict[str, Any]
+    stages: str = "full"
+    source: dict[str, Any] | None = None   # load source, see load_source()
+    history: Any = None             # dynamics.history.LoadHistory
+    loads_key: str | None = None
+    loads_cached: bool = False
+    levels_N: list[float | None] = field(default_factory=lambda: [None])
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def with_fatigue(self) -> bool:
+        return self.source is not None
+
+
+def _machine_path(case: dict[str, Any]) -> Path:
+    rel = Path(case["duty_cycle"]["machine_case"])
+    return rel if rel.is_absolute() else Path(case["_path"]).parent / rel
+
+
+def _read_loads_csv(path: Path) -> Any:
+    from dynamics.history import LoadHistory
+
+    try:
+        return LoadHistory.read_csv(path)
+    except (ValueError, IndexError, OSError) as exc:
+        raise CaseError("duty_cycle.loads_csv", str(path), "a loads.csv written by ropefem dynamics",
+                        f"unreadable load history ({str(exc).splitlines()[0]})") from None
+
+
+def load_source(case: dict[str, Any]) -> dict[str, Any] | None:
+    """Where the case's load history comes from, validated; ``None`` without a duty cycle.
+
+    ``{"kind": "machine", "machine": <validated machine case>}`` or
+    ``{"kind": "csv", "sha256": <content hash>, "_path": <file>}``.
+    """
+    if not has_duty_cycle(case):
+        return None
+    dc = case["duty_cycle"]
+    if dc.get("loads_csv"):
+        rel = Path(dc["loads_csv"])
+        path = rel if rel.is_absolute() else Path(case["_path"]).parent / rel
+        if not path.is_file():
+            raise CaseError("duty_cycle.loads_csv", dc["loads_csv"], "an existing loads.csv file", "no such file")
+        _read_loads_csv(path)  # unreadable -> CaseError now, before any output
+        import hashlib
+
+        return {"kind": "csv", "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "_path": str(path)}
+    return {"kind": "machine", "machine": load_machine(case)}
+
+
+def load_machine(case: dict[str, Any]) -> dict[str, Any]:
+    """The machine case named by ``duty_cycle.machine_case``, validated (CaseError if bad)."""
+    path = _machine_path(case)
+    if not path.is_file():
+        raise CaseError("duty_cycle.machine_case", case["duty_cycle"]["machine_case"],
+                        "a machine case file relative to the strand case", "no such file")
+    try:
+        return get_stage("load_machine_case")(path)
+    except CaseError as exc:  # name the file: its keys are not the strand case's
+        raise CaseError(f"{case['duty_cycle']['machine_case']}:{exc.path}", exc.value, exc.allowed,
+                        exc.problem) from None
+
+
+def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None = None,
+            progress: bool = True) -> Prepared:
+    """Everything that can reject the case, before any output: stage availability, the
+    machine case, the load history (cached) and the fatigue stage's load levels (which
+    check the load similitude, e.g. a model load above the strand's breaking force)."""
+    prep = Prepared(case=case, stages=stages)
+    full = stages == "full" and has_duty_cycle(case)
+    if full:  # invalid input is reported before a missing stage
+        prep.source = load_source(case)
+    if full:
+        cache = Path(cache_dir) if cache_dir is not None else cache_root()
+        with stage_timer("dynamics (load history)", 1, 5) as t:
+            prep.history, prep.loads_key, prep.loads_cached = _cached_history(prep.source, cache, progress)
+        prep.timings["dynamics_s"] = t.seconds
+        levels = get_stage("load_levels")(case, prep.history)
+        if not levels:
+            raise CaseError("duty_cycle.machine_case", case["duty_cycle"]["machine_case"],
+                            "a duty cycle that loads the rope", "no load levels")
+        prep.levels_N = sorted(float(x) for x in levels)
+    elif case["load"]["axial_force_N"] is None and case["load"]["axial_displacement_m"] is None:
+        raise CaseError("load.axial_force_N", None, "a force (N) or load.axial_displacement_m",
+                        "missing load")
+    check_stages(case, stages)  # after the input checks: bad input is reported as such first
+    return prep
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    results: dict[str, Any]     # results.json (deterministic)
+    timings: dict[str, Any]     # timings.json
+    figures: list[str]          # PNGs relative to out_dir
+
+
+def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: str) -> dict[str, Any]:
+    wires = res.get("wires", [])
+    hot = max(wires, key=lambda w: w.get("max_von_mises_Pa", float("-inf")), default=None)
+    return {
+        "axial_force_N": force_N if force_N is not None else res.get("applied_axial_force_N"),
+        "solution_key": key, "dir": rel,
+        "converged": res.get("converged"), "newton_iterations": res.get("newton_iterations"),
+        "dofs": res.get("dofs"), "reaction_force_N": res.get("reaction_force_N"),
+        "axial_strain": res.get("axial_strain"), "end_torque_Nm": res.get("end_torque_Nm"),
+        "max_von_mises_Pa": hot.get("max_von_mises_Pa") if hot else None,
+        "max_principal_Pa": max((w.get("max_principal_Pa", float("-inf")) for w in wires), default=None)
+        if wires and any("max_principal_Pa" in w for w in wires) else None,
+        "hot_spot": ({"wire": hot.get("name", hot.get("id")), "layer": hot.get("layer"),
+                      "location_m": hot.get("location_m")} if hot else None),
+        "flags": res.get("flags", []),
+    }
+
+
+def _layer_table(res: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per layer: wire count, mean wire axial force (N), max von Mises and principal (Pa)."""
+    layers: dict[int, list[dict[str, Any]]] = {}
+    for w in res.get("wires", []):
+        layers.setdefault(int(w.get("layer", 0)), []).append(w)
+    rows = []
+    for layer in sorted(layers):
+        ws = layers[layer]
+        forces = [w["axial_force_N"] for w in ws if w.get("axial_force_N") is not None]
+        rows.append({
+            "layer": layer, "n_wires": len(ws),
+            "mean_axial_force_N": sum(forces) / len(forces) if forces else None,
+            "max_von_mises_Pa": max((w.get("max_von_mises_Pa", float("-inf")) for w in ws), default=None),
+            "max_principal_Pa": max((w["max_principal_Pa"] for w in ws if "max_principal_Pa" in w), default=None),
+        })
+    return rows
+
+
+def _history_summary(hist: Any, rope: str, key: str) -> dict[str, Any]:
+    tension = hist.tension(rope)
+    return {"key": key, "rope": rope, "n_samples": int(len(hist.t_s)), "duration_s": hist.duration_s,
+            "peak_tension_N": float(tension.max()), "min_tension_N": float(tension.min())}
+
+
+def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
+             cache_dir: str | Path | None = None, render: bool = True, report: bool = True,
+             progress: bool = True, prepared: Prepared | None = None) -> RunResult:
+    """Run the pipeline for a validated case; write everything under ``out_dir``.
+
+    Layout: ``dynamics/loads.csv`` + ``loads.png``, ``mesh/`` (stage 2 ``write``),
+    ``solve/level_NN/`` (stage 3 ``write``, one per load level), ``fatigue/`` (stage 4
+    ``write``), ``figures/*.png``, ``results.json`` (deterministic summary), ``timings.json``,
+    ``report.md`` and ``report.html``.
+    """
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    cache = Path(cache_dir) if cache_dir is not None else cache_root()
+    prep = prepared or prepare(case, stages, cache, progress)
+    timings: dict[str, Any] = dict(prep.timings)
+    n_steps = 5
+    results: dict[str, Any] = {"ropefem_version": __version__,
+                               "case": {"name": case["name"], "id": case_key(case, prep.source, stages)},
+                               "stages": stages}
+    with staged(out_dir) as tmp:
+        # 1. load history (already computed in prepare)
+        if prep.with_fatigue:
+            rope = case["duty_cycle"]["rope"]
+            (tmp / "dynamics").mkdir()
+            prep.history.write_csv(tmp / "dynamics" / "loads.csv")
+            write_json(tmp / "dynamics" / "meta.json", prep.history.meta)
+            results["loads"] = _history_summary(prep.history, rope, prep.loads_key)
+        else:
+            results["loads"] = None
+        # 2. mesh
+        with stage_timer("mesh", 2, n_steps) as t:
+            mesh, mkey = _cached_mesh(case, cache, progress)
+            mesh.write(tmp / "mesh")
+        timings["mesh_s"] = t.seconds
+        results["mesh"] = {"key": mkey, **strip_timings(_mesh_info(mesh))}
+        # 3. solves
+        levels = []
+        solutions: dict[float, dict[str, Any]] = {}
+        solve_t: dict[str, float] = {}
+        with stage_timer(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
+            for i, force in enumerate(prep.levels_N):
+                t0 = time.perf_counter()
+                folder, skey, hit = _cached_solution(case, mesh, force, cache, progress)
+                rel = f"solve/level_{i:02d}"
+                _link_tree(folder, tmp / rel)
+                res = json.loads((folder / "results.json").read_text())
+                level = _level_summary(res, force, skey, rel)
+                levels.append(level)
+                solutions[float(level["axial_force_N"] or 0.0)] = res
+                solve_t[rel] = round(time.perf_counter() - t0, 3)
+                if hit:
+                    timings.setdefault("cache_hits", []).append(rel)
+                status(f"    level {i}: F = {level['axial_force_N']:.6g} N, "
+                       f"max von Mises {(level['max_von_mises_Pa'] or float('nan')) / 1e6:.1f} MPa"
+                       + (" (cached)" if hit else ""))
+        timings["solve_s"], timings["solve_levels_s"] = t.seconds, solve_t
+        results["levels"] = levels
+        top = max(range(len(levels)), key=lambda j: levels[j]["axial_force_N"] or 0.0)
+        top_res = json.loads((tmp / levels[top]["dir"] / "results.json").read_text())
+        results["layers"] = _layer_table(top_res)
+        results["contact_pairs"] = strip_timings(top_res.get("contact_pairs", []))
+        flags = {str(f) for lv in levels for f in (lv["flags"] or [])}
+        yield_Pa = case["material"]["yield_strength_Pa"]
+        above = [i for i, lv in enumerate(levels) if (lv["max_von_mises_Pa"] or 0.0) > yield_Pa]
+        if above:  # linear elasticity is not valid there: say so next to the numbers
+            flags.add(f"von Mises above yield strength ({yield_Pa:g} Pa) at load level(s) "
+                      + ", ".join(map(str, above)))
+        flags = sorted(flags)
+        # 4. fatigue
+        if prep.with_fatigue:
+            with stage_timer("fatigue", 4, n_steps) as t:
+                rep = get_stage("assess")(case, prep.history, solutions, progress=progress)
+                rep.write(tmp / "fatigue")
+            timings["fatigue_s"] = t.seconds
+            results["fatigue"] = strip_timings(rep.data)
+            flags = sorted(set(flags) | {str(f) for f in rep.data.get("flags", [])})
+        else:
+            results["fatigue"] = None
+        results["flags"] = flags
+        # 5. figures and report
+        figures: list[str] = []
+        with stage_timer("renders and report", 5, n_steps) as t:
+            if prep.with_fatigue:
+                from .report import plot_history
+                figures.append(plot_history(prep.history, case["duty_cycle"]["rope"],
+                                            tmp / "dynamics" / "loads.png").relative_to(tmp).as_posix())
+            if render:
+                from .render import render_solution
+                vtu = tmp / levels[top]["dir"] / "solution.vtu"
+                if vtu.is_file():
+                    figures += [p.relative_to(tmp).as_posix()
+                                for p in render_solution(vtu, tmp / "figures", info=_mesh_info(mesh))]
+            if prep.with_fatigue:
+                figures += sorted(p.relative_to(tmp).as_posix() for p in (tmp / "fatigue").glob("*.png"))
+            results["figures"] = figures
+            write_json(tmp / "results.json", results)
+            timings["total_s"] = time.perf_counter() - t_start
+            write_json(tmp / "timings.json", timings)
+            if report:
+                from .report import write_report
+                write_report(tmp, results, timings, yield_Pa=case["material"]["yield_strength_Pa"])
+        timings["renders_s"] = t.seconds
+        write_json(tmp / "timings.json", timings)
+    return RunResult(out_dir=out_dir, results=results, timings=timings, figures=figures)
+
+
+def _mesh_info(mesh: Any) -> dict[str, Any]:
+    return copy.deepcopy(getattr(mesh, "info", {}) or {})
+
+
+def run(case_path: str | Path, out_dir: str | Path, **kw: Any) -> RunResult:
+    """Load, validate and run the case file ``case_path`` (convenience for Python users)."""
+    from .case import load_case
+
+    return run_case(load_case(case_path), out_dir, **kw)

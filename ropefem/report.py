@@ -1,0 +1,199 @@
+"""Per-case report: a summary table (terminal + ``report.md`` + ``report.html``) with the figures.
+
+Everything here reads the pipeline's ``results.json`` dict (see :mod:`ropefem.pipeline`);
+numbers the physics cannot support are shown flagged, not as plain results: a von Mises
+stress above the wire's yield strength is marked ``(> yield: linear elasticity not valid)``.
+"""
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+from .io import atomic_path, write_text
+
+__all__ = ["summary_rows", "summary_table", "markdown_report", "html_report", "write_report", "plot_history"]
+
+
+def _fmt(x: Any, scale: float = 1.0, digits: int = 4) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, float)):
+        v = float(x) / scale
+        if not math.isfinite(v):
+            return str(v)
+        return f"{v:.{digits}g}"
+    return str(x)
+
+
+def _fatigue_scalars(fat: dict[str, Any] | None) -> list[tuple[str, str]]:
+    """Top-level (or ``summary``) scalar entries of the fatigue data, for the table."""
+    if not fat:
+        return []
+    src = fat.get("summary", fat) if isinstance(fat.get("summary", None), dict) else fat
+    rows = []
+    for k in sorted(src):
+        v = src[k]
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            rows.append((k.replace("_", " "), _fmt(v)))
+    return rows
+
+
+def summary_rows(results: dict[str, Any], yield_Pa: float | None = None) -> list[tuple[str, str]]:
+    """(quantity, value) rows of the headline numbers."""
+    rows: list[tuple[str, str]] = [("case", str(results["case"]["name"])), ("case id", results["case"]["id"])]
+    mesh = results.get("mesh") or {}
+    for key, label in (("n_wires", "wires"), ("n_nodes", "mesh nodes"), ("n_elements", "tetrahedra")):
+        if key in mesh:
+            rows.append((label, _fmt(mesh[key])))
+    loads = results.get("loads")
+    if loads:
+        rows.append((f"peak {loads['rope']} rope tension (kN)", _fmt(loads["peak_tension_N"], 1e3)))
+        rows.append(("duty cycle (s)", _fmt(loads["duration_s"])))
+    levels = results.get("levels") or []
+    if levels:
+        top = max(levels, key=lambda lv: lv["axial_force_N"] or 0.0)
+        rows.append(("load levels solved (kN)", ", ".join(_fmt(lv["axial_force_N"], 1e3) for lv in levels)))
+        rows.append(("DOFs", _fmt(top.get("dofs"))))
+        rows.append(("Newton iterations (top level)", _fmt(top.get("newton_iterations"))))
+        rows.append(("converged (all levels)", _fmt(all(bool(lv.get("converged")) for lv in levels))))
+        vm = top.get("max_von_mises_Pa")
+        shown = _fmt(vm, 1e6)
+        if vm is not None and yield_Pa is not None and vm > yield_Pa:
+            shown += " (> yield: linear elasticity not valid)"
+        rows.append(("max von Mises at top level (MPa)", shown))
+        hs = top.get("hot_spot") or {}
+        if hs.get("wire") is not None:
+            loc = hs.get("location_m")
+            where = f" at ({', '.join(f'{c * 1e3:.2f}' for c in loc)}) mm" if loc else ""
+            rows.append(("hot spot", f"{hs['wire']} (layer {hs.get('layer')}){where}"))
+    rows += _fatigue_scalars(results.get("fatigue"))
+    rows.append(("flags", ", ".join(results.get("flags") or []) or "none"))
+    return rows
+
+
+def _layer_rows(results: dict[str, Any]) -> list[list[str]]:
+    return [[str(r["layer"]), str(r["n_wires"]), _fmt(r["mean_axial_force_N"], 1e3),
+             _fmt(r["max_von_mises_Pa"], 1e6), _fmt(r["max_principal_Pa"], 1e6)]
+            for r in results.get("layers") or []]
+
+
+_LAYER_HEAD = ["layer", "wires", "mean wire force (kN)", "max von Mises (MPa)", "max principal (MPa)"]
+
+
+def _text_table(head: list[str], rows: Iterable[list[str]]) -> str:
+    rows = [head, *rows]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+    line = "  ".join("-" * w for w in widths)
+    out = ["  ".join(c.ljust(w) for c, w in zip(rows[0], widths)), line]
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows[1:]]
+    return "\n".join(out)
+
+
+def summary_table(results: dict[str, Any], yield_Pa: float | None = None) -> str:
+    """Plain-text summary for the terminal."""
+    rows = summary_rows(results, yield_Pa)
+    text = _text_table(["quantity", "value"], [list(r) for r in rows])
+    layers = _layer_rows(results)
+    if layers:
+        text += "\n\n" + _text_table(_LAYER_HEAD, layers)
+    return text
+
+
+def _md_table(head: list[str], rows: Iterable[list[str]]) -> str:
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+_CAPTIONS = {
+    "loads.png": "Rope tension over the duty cycle (dynamics stage).",
+    "von_mises.png": "Deformed strand coloured by von Mises stress (top load level).",
+    "section.png": "Cross-section normal to the strand axis through the von Mises hot spot.",
+    "layers.png": "Each wire layer alone, same colour scale.",
+    "contact_pressure.png": "Contact pressure on the sheave groove (or the wire surfaces).",
+}
+
+
+def markdown_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
+    parts = [f"# ropefem report: {results['case']['name']}", "",
+             _md_table(["quantity", "value"], [list(r) for r in summary_rows(results, yield_Pa)]), ""]
+    layers = _layer_rows(results)
+    if layers:
+        parts += ["## Per layer (top load level)", "", _md_table(_LAYER_HEAD, layers), ""]
+    levels = results.get("levels") or []
+    if levels:
+        parts += ["## Load levels", "", _md_table(
+            ["level", "axial force (kN)", "converged", "Newton its", "max von Mises (MPa)", "folder"],
+            [[str(i), _fmt(lv["axial_force_N"], 1e3), _fmt(lv.get("converged")), _fmt(lv.get("newton_iterations")),
+              _fmt(lv.get("max_von_mises_Pa"), 1e6), f"`{lv['dir']}`"] for i, lv in enumerate(levels)]), ""]
+    figs = results.get("figures") or []
+    if figs:
+        parts += ["## Figures", ""]
+        for f in figs:
+            cap = _CAPTIONS.get(Path(f).name, Path(f).stem.replace("_", " "))
+            parts += [f"![{cap}]({f})", "", f"*{cap}*", ""]
+    parts += ["Files: `results.json` (deterministic summary), `timings.json`, `mesh/`, `solve/level_NN/`"
+              + (", `dynamics/`, `fatigue/`" if results.get("fatigue") is not None else "") + ".", ""]
+    return "\n".join(parts)
+
+
+def html_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
+    esc = html.escape
+
+    def table(head: list[str], rows: Iterable[Iterable[str]]) -> str:
+        h = "".join(f"<th>{esc(c)}</th>" for c in head)
+        b = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
+        return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+
+    body = [f"<h1>ropefem report: {esc(str(results['case']['name']))}</h1>",
+            table(["quantity", "value"], summary_rows(results, yield_Pa))]
+    layers = _layer_rows(results)
+    if layers:
+        body += ["<h2>Per layer (top load level)</h2>", table(_LAYER_HEAD, layers)]
+    for f in results.get("figures") or []:
+        cap = _CAPTIONS.get(Path(f).name, Path(f).stem.replace("_", " "))
+        body.append(f'<figure><img src="{esc(f)}" alt="{esc(cap)}" width="900">'
+                    f"<figcaption>{esc(cap)}</figcaption></figure>")
+    style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto}"
+             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+             "text-align:left}figure{margin:1.5em 0}")
+    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ropefem "
+            f"{esc(str(results['case']['name']))}</title><style>{style}</style></head><body>\n"
+            + "\n".join(body) + "\n</body></html>\n")
+
+
+def write_report(out_dir: str | Path, results: dict[str, Any], timings: dict[str, Any] | None = None,
+                 yield_Pa: float | None = None) -> list[Path]:
+    """Write ``report.md`` and ``report.html`` into ``out_dir``."""
+    out = Path(out_dir)
+    md = markdown_report(results, yield_Pa)
+    if timings and "total_s" in timings:
+        md += f"\nWall time: {timings['total_s']:.1f} s (details in `timings.json`).\n"
+    return [write_text(out / "report.md", md), write_text(out / "report.html", html_report(results, yield_Pa))]
+
+
+def plot_history(history: Any, rope: str, path: str | Path) -> Path:
+    """Rope tension (kN) against time (s) over the duty cycle, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=100)
+    ax.plot(history.t_s, history.drag_tension_N / 1e3, label="drag", lw=1.2)
+    ax.plot(history.t_s, history.hoist_tension_N / 1e3, label="hoist", lw=1.2)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("rope tension (kN)")
+    ax.set_title(f"duty cycle ({rope} rope loads the strand)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, metadata={"Software": None})
+    plt.close(fig)
+    return path

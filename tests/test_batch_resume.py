@@ -1,0 +1,154 @@
+"""`ropefem batch`: expansion, validation, dask vs serial, crash retries, kill-and-resume.
+
+The batch machinery runs with the stand-in stages of ``pipeline_fakes`` (each solve logs a
+line, so the tests can count work); ``test_real_batch_shares_one_mesh`` uses the real
+geometry + FE stages on the tiny P1 strand.
+"""
+from __future__ import annotations
+
+import collections
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ropefem.batch import load_batch, read_manifest, set_key
+from ropefem.cli import main
+from ropefem.schema import CaseError
+
+TESTS = Path(__file__).parent
+TINY = TESTS / "data" / "pipeline" / "tiny.toml"
+
+
+def _batch_file(tmp_path: Path, forces, extra: str = "", name: str = "b") -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'name = "{name}"\nbase_case = "{TINY}"\nstages = "solve"\nretries = 1\n{extra}\n'
+                    f'[sweep]\n"load.axial_force_N" = {list(map(float, forces))}\n')
+    return path
+
+
+@pytest.fixture
+def fakes(tmp_path, monkeypatch):
+    fake_dir = tmp_path / "fake"
+    fake_dir.mkdir()
+    env = {"ROPEFEM_STAGES": "pipeline_fakes", "ROPEFEM_FAKE_DIR": str(fake_dir),
+           "ROPEFEM_CACHE": str(tmp_path / "cache"), "ROPEFEM_QUIET": "1",
+           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    return fake_dir
+
+
+def _solve_log(fake_dir: Path) -> list[float]:
+    log = fake_dir / "solves.log"
+    return [json.loads(line)["force"] for line in log.read_text().splitlines()] if log.exists() else []
+
+
+def _starts(out: Path) -> collections.Counter:
+    return collections.Counter(r["id"] for r in read_manifest(out) if r["event"] == "start")
+
+
+def test_expansion_is_a_cartesian_product(tmp_path):
+    path = tmp_path / "x.toml"
+    path.write_text(f'name = "x"\nbase_case = "{TINY}"\n[sweep]\n"load.axial_force_N" = [1.0, 2.0, 3.0]\n'
+                    '"strand.layers[0].lay_length_m" = [0.06, 0.07]\n')
+    batch = load_batch(path)
+    assert len(batch.cases) == 6 and len(set(batch.ids)) == 6
+    assert batch.params[1] == {"load.axial_force_N": 1.0, "strand.layers[0].lay_length_m": 0.07}
+    assert batch.cases[5]["load"]["axial_force_N"] == 3.0
+    assert batch.cases[5]["strand"]["layers"][0]["lay_length_m"] == 0.07
+    # the base case itself is untouched by set_key
+    raw = {"a": {"b": 1}, "l": [{"k": 1}]}
+    assert set_key(raw, "l[0].k", 5) == {"a": {"b": 1}, "l": [{"k": 5}]} and raw["l"][0]["k"] == 1
+
+
+def test_case_id_ignores_name_and_path(tmp_path):
+    a = load_batch(_batch_file(tmp_path, [1000.0], name="a"))
+    b = load_batch(_batch_file(tmp_path, [1000.0, 2000.0], name="b"))
+    assert a.ids[0] == b.ids[0] != b.ids[1]
+
+
+def test_invalid_expanded_case_names_key(tmp_path):
+    with pytest.raises(CaseError) as err:
+        load_batch(_batch_file(tmp_path, [1000.0, -1.0]))
+    assert str(err.value).startswith("load.axial_force_N (sweep case 1")
+
+
+def test_dask_equals_serial_and_crashes_are_retried_then_reported(fakes, tmp_path, capsys):
+    """13131 N kills its worker once (retried -> done); 666 N kills it every time (-> failed)."""
+    batch = _batch_file(tmp_path, [1000.0, 2000.0, 13131.0, 666.0])
+    out = tmp_path / "dask"
+    rc = main(["batch", str(batch), "--out", str(out), "--workers", "2", "--quiet"])
+    printed = capsys.readouterr().out
+    assert rc == 1                                              # a case failed: reported, not hidden
+    assert "3 done" in printed and "1 failed" in printed
+    b = load_batch(batch)
+    failed = [r for r in read_manifest(out) if r["event"] == "failed"]
+    assert [r["id"] for r in failed] == [b.ids[3]] and "died" in failed[0]["error"]
+    starts = _starts(out)
+    assert starts[b.ids[2]] == 2 and starts[b.ids[0]] == 1 and starts[b.ids[1]] == 1
+    rows = (out / "summary.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[4].split(",")[1] == "failed"
+    assert (out / "plots" / "von_mises_vs_load_axial_force_N.png").is_file()
+    # the same sweep without the crashing case, serially in-process: the same results
+    serial = tmp_path / "serial"
+    batch2 = _batch_file(tmp_path, [1000.0, 2000.0, 13131.0], name="b2")
+    assert main(["batch", str(batch2), "--out", str(serial), "--workers", "0", "--quiet"]) == 0
+    for cid in b.ids[:3]:
+        assert (serial / "cases" / cid / "results.json").read_bytes() == \
+               (out / "cases" / cid / "results.json").read_bytes()
+    # a re-run retries only the failed case (and it fails again, still reported)
+    before = _starts(out)
+    assert main(["batch", str(batch), "--out", str(out), "--workers", "1", "--quiet"]) == 1
+    after = _starts(out)
+    assert after[b.ids[3]] > before[b.ids[3]]
+    assert all(after[cid] == before[cid] for cid in b.ids[:3])
+
+
+def test_kill_and_resume(fakes, tmp_path):
+    """SIGKILL the batch after its first finished case; the re-run ends with the same results
+    and computes no finished case twice."""
+    forces = [1000.0, 2000.0, 3000.0, 4000.0]
+    batch = _batch_file(tmp_path, forces)
+    out = tmp_path / "out"
+    env = dict(os.environ, ROPEFEM_FAKE_SLEEP="0.7")
+    cmd = [sys.executable, "-m", "ropefem", "batch", str(batch), "--out", str(out), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline:
+            if any(r["event"] == "done" for r in read_manifest(out)):
+                break
+            if proc.poll() is not None:
+                pytest.fail("the batch ended before it could be killed")
+            time.sleep(0.05)
+        else:
+            pytest.fail("no case finished within 120 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)          # the client, its local cluster and workers
+        proc.wait(timeout=30)
+    b = load_batch(batch)
+    finished = [cid for cid in b.ids if (out / "cases" / cid / "results.json").is_file()]
+    assert 1 <= len(finished) < len(forces), (read_manifest(out), list((out / "cases").iterdir()))
+    first = {cid: (out / "cases" / cid / "results.json").read_bytes() for cid in finished}
+    rerun = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=180)
+    assert rerun.returncode == 0, rerun.stderr
+    starts = _starts(out)
+    for cid in finished:
+        assert starts[cid] == 1, f"finished case {cid} was computed again"
+        assert (out / "cases" / cid / "results.json").read_bytes() == first[cid]
+    assert all((out / "cases" / cid / "results.json").is_file() for cid in b.ids)
+    assert sorted(set(_solve_log(fakes))) == forces
+    assert not [p for p in (out / "cases").iterdir() if p.name.startswith(".")]   # no half-built folders
+    # an independent serial run of the same sweep gives byte-identical results
+    ref = tmp_path / "ref"
+    assert main(["batch", str(batch), "--out", str(ref), "--workers", "0", "--quiet"]) == 0
+    for cid in b.ids:
+        assert (ref / "cases" / cid / "results.json").read_bytes() == \
+               (out / "cases" / cid / "results.json").read_bytes()

@@ -1,0 +1,150 @@
+"""End to end on synthetic FE results: assess() against closed forms, yield flag, outputs, CLI."""
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dynamics.history import LoadHistory
+from ropefem.case import strand_case_spec
+from ropefem.fatigue import assess, load_levels
+from ropefem.fatigue.similitude import similitude
+from ropefem.fatigue.sn import get_sn_curve
+from ropefem.schema import validate
+
+STRAND = {"construction": "1x6", "core_diameter_m": 0.00394,
+          "layers": [{"n_wires": 6, "wire_diameter_m": 0.00373, "lay_length_m": 0.1153, "direction": "Z"}]}
+KP = [1.40, 1.25, 1.30, 1.35, 1.20, 1.25, 1.30]     # hot-spot max principal / nominal strand stress, per wire
+
+
+def _case(**fatigue):
+    return validate(strand_case_spec(), {"name": "syn", "strand": STRAND,
+                                         "placement": {"kind": "straight", "length_m": 0.1}, "fatigue": fatigue})
+
+
+def _history(Tm=6.0e5, Ta=3.0e5, n=5, per=40):
+    """n sine periods per duty cycle, sampled so that every peak and valley is a sample."""
+    k = np.arange(n * per + 1)
+    t = 60.0 * k / (n * per)
+    drag = Tm + Ta * np.sin(2 * np.pi * k / per)
+    return LoadHistory(t_s=t, phase=np.array(["dig"] * k.size, dtype=object), drag_tension_N=drag,
+                       hoist_tension_N=drag)
+
+
+def _linear_fe(case, kv_boost=None):
+    a = similitude(case).strand_area_m2
+
+    def fe(T):
+        ws = []
+        for i in range(7):
+            s = T / a
+            kv = 1.1 if kv_boost is None or i != kv_boost[0] else kv_boost[1]
+            ws.append({"id": i, "name": f"wire_{int(i > 0)}_{i}", "layer": int(i > 0), "axial_force_N": T / 7,
+                       "max_principal_Pa": KP[i] * s, "max_von_mises_Pa": kv * s})
+        return {"wires": ws, "flags": []}
+    return fe
+
+
+def test_constant_amplitude_life_and_safety_factor_closed_form():
+    case, h = _case(), _history()
+    fe = _linear_fe(case)
+    sols = {T: fe(T) for T in load_levels(case, h)}
+    data = assess(case, h, sols, progress=False).data
+    f, a = similitude(case).factor, similitude(case).strand_area_m2
+    uts, kf = case["material"]["tensile_strength_Pa"], case["fatigue"]["knockdown_factor"]
+    curve = get_sn_curve("shigley-cold-drawn", uts)
+    for i, w in enumerate(data["wires"]):
+        sa, sm = KP[i] * f * 3.0e5 / a, KP[i] * f * 6.0e5 / a
+        Nf = float(curve.life(kf * sa / (1 - sm / uts)))             # Goodman
+        assert w["life_duty_cycles"] == pytest.approx(Nf / 5, rel=1e-6)   # 5 cycles per duty cycle
+        sf = float(curve.strength(19772.0 * 5)) / kf * (1 - sm / uts) / sa
+        assert w["safety_factor"] == pytest.approx(sf, rel=1e-6)
+        assert w["life_hours"] == pytest.approx(Nf / 5 * 60.0 / 3600.0, rel=1e-6)
+        assert w["paris_life_duty_cycles"] > 0 and w["critical_crack_depth_m"] > case["fatigue"]["initial_crack_depth_m"]
+    gov = data["governing"]
+    assert gov["wire"] == "wire_0_0"                                   # largest stress factor
+    assert data["layers"][1]["governing_wire"] == "wire_1_3"
+    # rope-level T-N: 5 cycles of range 2 Ta, N = K R^-M, Lm = mean / MBF (API RP 2SK)
+    mbf = similitude(case).rope_mbf_N
+    Lm, R = 6.0e5 / mbf, 6.0e5 / mbf
+    N_tn = 10 ** (3.20 - 2.79 * Lm) * R ** -4.09
+    assert data["rope_level"]["life_duty_cycles"] == pytest.approx(N_tn / 5, rel=1e-3)   # trapezoid mean
+
+
+def test_elastic_stress_above_yield_is_flagged_not_reported():
+    case, h = _case(), _history()
+    fe = _linear_fe(case, kv_boost=(3, 4.0))    # wire 3: von Mises 4x nominal > yield at the peak
+    data = assess(case, h, {T: fe(T) for T in load_levels(case, h)}, progress=False).data
+    w3 = data["wires"][3]
+    assert w3["life_duty_cycles"] is None and w3["safety_factor"] is None and w3["K_I_at_a0_Pa_sqrt_m"] is None
+    assert "above yield" in w3["flags"][0] and any("above yield" in f for f in data["flags"])
+    assert data["layers"][1]["wires_not_reported"] == [3]
+    assert data["governing"]["wires_not_reported"] == 1
+
+
+def test_levels_must_span_history():
+    case, h = _case(), _history()
+    fe = _linear_fe(case)
+    lv = load_levels(case, h)[:-1]
+    with pytest.raises(Exception, match="do not span"):
+        assess(case, h, {T: fe(T) for T in lv}, progress=False)
+
+
+def test_write_is_deterministic_and_complete(tmp_path):
+    case, h = _case(), _history()
+    fe = _linear_fe(case)
+    sols = {T: fe(T) for T in load_levels(case, h)}
+    for d in ("a", "b"):
+        assess(case, h, sols, progress=False).write(tmp_path / d)
+    names = {p.name for p in (tmp_path / "a").iterdir()}
+    assert {"fatigue.json", "sn_curve.png", "damage_by_wire.png", "load_spectrum.png"} <= names
+    assert (tmp_path / "a" / "fatigue.json").read_bytes() == (tmp_path / "b" / "fatigue.json").read_bytes()
+    data = json.loads((tmp_path / "a" / "fatigue.json").read_text())
+    assert data["sources"] and data["assumptions"] and data["feyrer"]["available"] is False
+    assert [r["unit"] for r in data["field_lives"]] == ["cycles", "weeks"]
+
+
+def _write_case(tmp_path, extra=""):
+    p = tmp_path / "case.toml"
+    p.write_text('name = "cli"\n[strand]\nconstruction = "1x6"\ncore_diameter_m = 0.00394\n'
+                 '[[strand.layers]]\nn_wires = 6\nwire_diameter_m = 0.00373\nlay_length_m = 0.1153\ndirection = "Z"\n'
+                 '[placement]\nkind = "straight"\nlength_m = 0.1\n' + extra)
+    return p
+
+
+def test_cli_without_load_history_exits_2_before_output(tmp_path, capsys):
+    from ropefem.cli import main
+    out = tmp_path / "out"
+    assert main(["fatigue", str(_write_case(tmp_path)), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: duty_cycle.machine_case") and "\n" not in err and not out.exists()
+
+
+def test_cli_seed_style_direct_load_exits_2(tmp_path, capsys):
+    from ropefem.cli import main
+    _history(Tm=7e5, Ta=6.75e5).write_csv(tmp_path / "loads.csv")     # peak 1,375 kN
+    case = _write_case(tmp_path, '[rope]\nload_mapping = "direct"\n[duty_cycle]\nloads_csv = "loads.csv"\n')
+    out = tmp_path / "out"
+    assert main(["fatigue", str(case), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "breaking force" in err and not out.exists()
+
+
+def test_cli_happy_path_with_stand_in_stages(tmp_path, monkeypatch):
+    import geometry
+    import ropefem.fem
+    from ropefem.case import load_case
+    from ropefem.cli import main
+    _history().write_csv(tmp_path / "loads.csv")
+    case_path = _write_case(tmp_path, '[duty_cycle]\nloads_csv = "loads.csv"\n')
+    fe = _linear_fe(load_case(case_path))
+    monkeypatch.setattr(geometry, "build_mesh", lambda case, cache_dir=None, progress=True: None, raising=False)
+    monkeypatch.setattr(ropefem.fem, "solve_case",
+                        lambda case, mesh, axial_force_N=None, progress=True: SimpleNamespace(results=fe(axial_force_N)),
+                        raising=False)
+    out = tmp_path / "out"
+    assert main(["fatigue", str(case_path), "--out", str(out), "--quiet"]) == 0
+    data = json.loads((out / "fatigue.json").read_text())
+    assert len(data["wires"]) == 7 and (out / "fe_levels.json").is_file()

@@ -1,0 +1,125 @@
+"""`ropefem run`: output layout, caching, determinism, missing stages, quiet mode.
+
+Most tests run the pipeline machinery with the stand-in stages of ``pipeline_fakes`` (cheap,
+and independent of the other stages' progress); ``test_real_stages_deterministic`` runs the
+real geometry + FE stages on a tiny P1 strand.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ropefem.cli import main
+
+DATA = Path(__file__).parent / "data" / "pipeline"
+
+
+@pytest.fixture
+def fakes(tmp_path, monkeypatch):
+    fake_dir = tmp_path / "fake"
+    fake_dir.mkdir()
+    monkeypatch.setenv("ROPEFEM_STAGES", "pipeline_fakes")
+    monkeypatch.setenv("ROPEFEM_FAKE_DIR", str(fake_dir))
+    monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / "cache"))
+    return fake_dir
+
+
+def _solves(fake_dir: Path) -> int:
+    log = fake_dir / "solves.log"
+    return len(log.read_text().splitlines()) if log.exists() else 0
+
+
+def test_run_full_pipeline_layout(fakes, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("results.json", "timings.json", "report.md", "report.html", "dynamics/loads.csv",
+                 "dynamics/loads.png", "mesh/mesh.json", "fatigue/fatigue.json", "figures/von_mises.png",
+                 "figures/section.png", "figures/layers.png"):
+        assert (out / name).is_file(), name
+    res = json.loads((out / "results.json").read_text())
+    # the fake load_levels asks for 3 levels: 0.25, 0.5 and 1.0 x 1 % of the peak drag tension (9e5 N)
+    assert [lv["axial_force_N"] for lv in res["levels"]] == pytest.approx([2250.0, 4500.0, 9000.0])
+    for lv in res["levels"]:
+        assert (out / lv["dir"] / "solution.vtu").is_file()
+    assert res["fatigue"]["summary"]["min_safety_factor"] == 1.5
+    assert "time_s" not in json.dumps(res)              # timings live in timings.json only
+    assert str(tmp_path) not in json.dumps(res)         # no machine-specific paths
+    report = (out / "report.md").read_text()
+    assert "![" in report and "figures/von_mises.png" in report and "| layer |" in report
+    assert "max von Mises at top level (MPa)" in printed  # summary table on the terminal
+    assert not list(tmp_path.glob(".out.tmp-*"))          # staging folder published, not left behind
+
+
+def test_rerun_reuses_cache_and_is_byte_identical(fakes, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(a), "--quiet", "--no-render"]) == 0
+    n_first = _solves(fakes)
+    assert n_first == 3
+    assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(b), "--quiet", "--no-render"]) == 0
+    assert _solves(fakes) == n_first                      # every level's solution came from the cache
+    assert (a / "results.json").read_bytes() == (b / "results.json").read_bytes()
+    timings = json.loads((b / "timings.json").read_text())
+    assert len(timings["cache_hits"]) == 3
+    # re-running into an existing folder replaces it whole
+    assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(a), "--quiet", "--no-render"]) == 0
+    assert (a / "results.json").read_bytes() == (b / "results.json").read_bytes()
+
+
+def test_solution_cache_keys():
+    from ropefem.case import load_case
+    from ropefem.pipeline import mesh_key, solution_key
+
+    case = load_case(DATA / "tiny.toml")
+    other_load = json.loads(json.dumps(case))
+    other_load["load"]["axial_force_N"] = 2000.0
+    other_geom = json.loads(json.dumps(case))
+    other_geom["strand"]["layers"][0]["lay_length_m"] = 0.07
+    assert mesh_key(case) == mesh_key(other_load) != mesh_key(other_geom)
+    assert solution_key(case, None) != solution_key(other_load, None)
+    assert solution_key(case, 2000.0) == solution_key(other_load, None)
+
+
+def test_missing_stage_is_a_clear_message(fakes, tmp_path, monkeypatch, capsys):
+    import ropefem.pipeline as pl
+
+    monkeypatch.setenv("ROPEFEM_STAGES", "")
+    monkeypatch.setitem(pl.STAGES, "solve_case", "ropefem.fem.not_written_yet:solve_case")
+    out = tmp_path / "out"
+    rc = main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 3
+    assert err.startswith("ropefem run: the FE stage is not available") and "\n" not in err
+    assert not out.exists()
+
+
+def test_quiet_mode_prints_no_progress(fakes, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROPEFEM_QUIET", "0")
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(tmp_path / "loud"), "--no-render"]) == 0
+    assert "[2/5] mesh" in capsys.readouterr().err
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(tmp_path / "q"), "--no-render", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_real_stages_deterministic(tmp_path, monkeypatch):
+    """Real geometry + FE on the tiny P1 strand, twice with separate caches: identical bytes."""
+    from ropefem.pipeline import StageUnavailable, check_stages
+    from ropefem.case import load_case
+
+    case = load_case(DATA / "tiny.toml")
+    try:
+        check_stages(case, "solve")
+    except StageUnavailable as exc:
+        pytest.skip(str(exc))
+    outs = []
+    for run in ("a", "b"):
+        monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / f"cache-{run}"))
+        out = tmp_path / run
+        assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--no-render"]) == 0
+        outs.append((out / "results.json").read_bytes())
+        lv = json.loads(outs[-1])["levels"][0]
+        # equilibrium (independent check): the end reaction balances the applied 1000 N (1 %)
+        assert abs(abs(lv["reaction_force_N"]) - 1000.0) <= 10.0
+    assert outs[0] == outs[1]
