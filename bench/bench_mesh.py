@@ -37,6 +37,8 @@ print(json.dumps({"wall_s": wall, "peak_rss_MiB": resource.getrusage(resource.RU
                   "elements_per_diameter": case["mesh"]["elements_per_diameter"],
                   "min_sicn": i["quality"]["min_sicn"], "mean_sicn": i["quality"]["mean_sicn"],
                   "max_volume_rel_error": i["max_volume_rel_error"],
+                  "max_volume_p2_rel_error": i["quadratic_geometry"]["max_volume_rel_error"],
+                  "time_phases_s": i["time_phases_s"],
                   "max_cad_volume_rel_error": i["max_cad_volume_rel_error"],
                   "min_clearance_m": i["min_clearance_m"]}))
 """
@@ -64,16 +66,17 @@ def run(out_dir: Path, cases: tuple[str, ...] = CASES) -> dict:
                   f"{r.get('peak_rss_MiB', float('nan')):.0f} MiB", flush=True)
     lines = ["# Meshing time and peak memory (gmsh HXT, 1 thread; shared, loaded 2-core machine)", "",
              "| case | size | el/diameter | h (mm) | tets | sheave tets | nodes | wall (s) | peak RSS (MiB) "
-             "| min SICN | mean SICN | max wire vol. error (mesh) | min clearance (um) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| tet generation (s) | min SICN | mean SICN | max wire vol. error, linear / curved | min clearance (um) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:
             lines.append(f"| {r['case']} | {r['size']} | failed: {r['error']} |")
             continue
         lines.append(f"| {r['case']} | {r['size']} | {r['elements_per_diameter']:g} | {r['element_size_m'] * 1e3:.3f} "
                      f"| {r['n_elements']} | {r['sheave_elements']} | {r['n_nodes']} | {r['wall_s']:.1f} "
-                     f"| {r['peak_rss_MiB']:.0f} | {r['min_sicn']:.3f} | {r['mean_sicn']:.3f} "
-                     f"| {r['max_volume_rel_error'] * 100:.2f} % | {r['min_clearance_m'] * 1e6:.1f} |")
+                     f"| {r['peak_rss_MiB']:.0f} | {r['time_phases_s']['tetrahedra']:.1f} | {r['min_sicn']:.3f} "
+                     f"| {r['mean_sicn']:.3f} | {r['max_volume_rel_error'] * 100:.2f} % / "
+                     f"{r['max_volume_p2_rel_error'] * 100:.3f} % | {r['min_clearance_m'] * 1e6:.1f} |")
     write_text(out_dir / "mesh_bench.md", "\n".join(lines) + "\n")
     write_json(out_dir / "mesh_bench.json", {"rows": rows})
     target = next((r for r in rows if r["case"] == "1x36" and r["size"] == "default" and "error" not in r), None)

@@ -6,6 +6,7 @@ where the integrator is restarted.
 """
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,17 +26,20 @@ class Profile:
         dt = np.diff(self.t)
         self.a = np.diff(self.v) / np.where(dt > 0, dt, 1.0)
         self.x = self.x0 + np.concatenate([[0.0], np.cumsum(0.5 * (self.v[1:] + self.v[:-1]) * dt)])
+        # plain lists: scalar look-ups in the right-hand side are faster than numpy indexing
+        self._t, self._v, self._a, self._x = (list(map(float, a)) for a in (self.t, self.v, self.a, self.x))
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """(position, velocity, acceleration) at ``t``; constant velocity outside the knots."""
-        if t <= self.t[0]:
-            return self.x0 + self.v[0] * (t - self.t[0]), float(self.v[0]), 0.0
-        if t >= self.t[-1]:
-            return self.x[-1] + self.v[-1] * (t - self.t[-1]), float(self.v[-1]), 0.0
-        k = int(np.searchsorted(self.t, t, side="right")) - 1
-        tau = t - self.t[k]
-        a = self.a[k]
-        return self.x[k] + self.v[k] * tau + 0.5 * a * tau * tau, self.v[k] + a * tau, a
+        T, V = self._t, self._v
+        if t <= T[0]:
+            return self.x0 + V[0] * (t - T[0]), V[0], 0.0
+        if t >= T[-1]:
+            return self._x[-1] + V[-1] * (t - T[-1]), V[-1], 0.0
+        k = bisect_right(T, t) - 1
+        tau = t - T[k]
+        a = self._a[k]
+        return self._x[k] + V[k] * tau + 0.5 * a * tau * tau, V[k] + a * tau, a
 
     def extend(self, t_knots, v_knots) -> "Profile":
         """A copy with extra knots appended (times after the last one)."""

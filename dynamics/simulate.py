@@ -22,10 +22,12 @@ Which constraints fix the one free angle of the planar loop, phase by phase:
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from . import codegen
 from .params import IDX, Machine, machine_from_case
@@ -34,9 +36,11 @@ from .profiles import Profile, trapezoid_knots
 __all__ = ["Run", "run_cycle", "PHASES", "ROWS"]
 
 PHASES = ("dig", "hoist_swing", "dump", "return")
-ROWS = {"dig": (0, 1, 3, 4, 5, 6), "hoist_swing": (0, 1, 2, 3, 4), "dump": (0, 1, 2, 3, 4),
+ROWS = {"dig": (0, 1, 3, 4, 5, 6), "hoist_swing": (0, 1, 2, 3, 4), "dump": (0, 2, 3, 4),
         "return": (0, 1, 2, 3, 4)}
+
 LENGTH_ROWS = (1, 2, 3, 4, 5)      # rows measured in metres (for the residual)
+_DEBUG = bool(os.environ.get("ROPEFEM_DYNAMICS_DEBUG"))
 
 
 @dataclass
@@ -49,6 +53,8 @@ class Schedule:
     hoist: Profile | None
     scale: float
     m_full: float = 0.0
+    drag_return: Profile | None = None     # drag profile after the slack dump (built at its start)
+    t_return: float = math.inf
 
     def phase_at(self, t: float) -> str:
         for name, a, b in self.bounds:
@@ -81,6 +87,9 @@ class Model:
         s = case["solver"]
         self.alpha, self.beta = s["alpha"], s["beta"]
         self.cyc = case["cycle"]
+        self.c_hitch = case["rigging"]["hitch_damping_Nms"]
+        self._K: dict[int, np.ndarray] = {}
+        self._bt, self._bn = self.m.bank_t.tolist(), self.m.bank_n.tolist()
         self.sched: Schedule | None = None
 
     # ---- loads ----------------------------------------------------------------------------
@@ -120,24 +129,29 @@ class Model:
         return Fb, Ff
 
     def _friction(self, q, u, p) -> np.ndarray:
-        """Rope-ground friction (3.73)-(3.78) on the submerged end of the drag rope (sets p['s3']).
+        """Rope-ground friction (3.75)-(3.78) on the part of the drag rope below the bank surface.
 
-        Depth y(t) = q7(0) sin q6(0) - q7 sin q6 (3.73); each component opposes the velocity of
-        the rope material (sign(v) smoothed over 1 cm/s); the seed's fixed signs could do positive work.
+        The seed's depth (3.73), y = q7(0) sin q6(0) - q7 sin q6, is the rise of the rope end
+        above its start, not a penetration; here y is the depth of the rope end (chain start)
+        below the bank line, measured normal to it, and the submerged length is y / sin(delta)
+        with delta the angle between rope and bank ((3.74) with q6 -> delta).  Each component
+        opposes the velocity of the rope material (sign(v) smoothed over 1 cm/s).  Sets p['s3'].
         """
-        fr, m0 = self.m.friction, self.m.q0
+        fr, m = self.m.friction, self.m
         ld, thd = q[1], q[3]
-        y = m0[1] * math.sin(m0[3]) - ld * math.sin(thd)
-        s = math.sin(thd)
-        if y <= 0.0 or s <= 1e-6:
+        g_ = np.array([math.cos(thd), -math.sin(thd)])
+        B1 = m.p[[IDX["xB1"], IDX["yB1"]]]
+        A = m.p[[IDX["xA"], IDX["yA"]]]
+        y = -float((B1 + ld * g_ - A) @ m.bank_n)
+        sd = -float(g_ @ m.bank_n)                 # sin of the rope-bank angle (rope going in)
+        if y <= 0.0 or sd <= 1e-6:
             return np.zeros(2)
-        lsub = min(y / s, ld)
+        lsub = min(y / sd, ld)
         p[IDX["s3"]] = ld - 0.5 * lsub
         # velocity of the rope material at s3: sliding ld' along g plus the turn of the rope
-        g_ = np.array([math.cos(thd), -math.sin(thd)])
         v3 = u[1] * g_ + p[IDX["s3"]] * u[3] * np.array([-math.sin(thd), -math.cos(thd)])
         vh, vv = v3
-        Ac = fr["d_r"] * lsub
+        Ac = fr["d_r"] * lsub                                                  # (3.74)
         grav, rho, dc = p[IDX["g"]], fr["soil_density_kg_m3"], fr["d_c"]
         sgh, sgv = math.tanh(vh / 0.01), math.tanh(vv / 0.01)
         Fdh = -sgh * fr["beta"] * Ac * vh * vh                              # (3.75)
@@ -149,58 +163,125 @@ class Model:
 
     # ---- prescribed motion ------------------------------------------------------------------
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        r, rd, rdd = np.zeros(7), np.zeros(7), np.zeros(7)
+        """Prescribed values r(t), r'(t), r''(t) of the seven constraint rows."""
         sc = self.sched
-        r[0], rd[0], rdd[0] = sc.swing(t)
-        r[1], rd[1], rdd[1] = sc.drag(t)
-        if sc.hoist is not None:
-            r[2], rd[2], rdd[2] = sc.hoist(t)
-        r[6] = self.m.phi_dig
-        return r, rd, rdd
+        s0 = sc.swing(t)
+        dp = sc.drag_return if (sc.drag_return is not None and t >= sc.t_return) else sc.drag
+        s1 = dp(t)
+        s2 = sc.hoist(t) if sc.hoist is not None else (0.0, 0.0, 0.0)
+        z = (0.0, 0.0, 0.0)
+        R = np.array([s0, s1, s2, z, z, z, (self.m.phi_dig, 0.0, 0.0)])
+        return R[:, 0], R[:, 1], R[:, 2]
 
     # ---- equations ------------------------------------------------------------------------
     def evaluate(self, t, q, u, phase, t_ref=None):
         """Everything at one state: q'', multipliers (7,), applied forces, powers, residuals."""
-        mH, mdot = self.bucket_mass(t if t_ref is None else t_ref)
+        tr = t if t_ref is None else t_ref
+        mH, mdot = self.bucket_mass(tr)
         p = self.m.with_masses(q[1], q[2], mH)
-        p[IDX["s3"]] = 0.0
-        M, f0, G, C, J, Jdq, dE = self.f.terms(q, u, p)
+        ql, ul = list(map(float, q)), list(map(float, u))   # floats: ~4x faster than numpy scalars
+        M, f0, G, C, J, Jdq, dE = self.f.terms(ql, ul, p.tolist())
         G = np.array(G).reshape(6, 4)
         Fb, Ff = self.applied(q, u, p, G, mdot, phase)
         if Ff[0] or Ff[1]:   # friction moved the application point s3: re-evaluate its partials
-            M, f0, G, C, J, Jdq, dE = self.f.terms(q, u, p)
+            M, f0, G, C, J, Jdq, dE = self.f.terms(ql, ul, p.tolist())
             G = np.array(G).reshape(6, 4)
         F = np.concatenate([Fb, Ff])
-        fv = np.asarray(f0) + G @ F
-        M = np.array(M).reshape(6, 6)
+        fv = np.array(f0) + G @ F
+        # viscous damping in the rigging hitches F1 (drag chain) and E1 (hoist rope): torques
+        # -c w on the rigging and +c w on the rope, w = relative rotation rate (dissipative)
+        c = self.c_hitch
+        w1 = u[5] + u[3]          # rigging angle minus drag rope angle (-thd)
+        w2 = u[5] - u[4]          # rigging angle minus hoist rope angle (thh - pi/2)
+        Qd = np.array([0.0, 0.0, 0.0, -c * w1, c * w2, -c * (w1 + w2)])
+        fv += Qd
+        A = ROWS[phase]
+        n = len(A)
         J = np.array(J).reshape(7, 6)
-        A = list(ROWS[phase])
-        r, rd, rdd = self.reference(t if t_ref is None else t_ref)
+        r, rd, rdd = self.reference(tr)
         Ju = J @ u
         C = np.array(C)
-        gam = (rdd - np.array(Jdq) - self.alpha * (Ju - rd) - self.beta * (C - r))[A]
-        n = len(A)
-        K = np.zeros((6 + n, 6 + n))
-        K[:6, :6] = M
-        K[:6, 6:] = -J[A].T
-        K[6:, :6] = J[A]
+        gam = (rdd - np.array(Jdq) - self.alpha * (Ju - rd) - self.beta * (C - r))[list(A)]
+        K = self._K.get(n)
+        if K is None:
+            K = self._K[n] = np.zeros((6 + n, 6 + n))
+        JA = J[list(A)]
+        K[:6, :6] = np.reshape(M, (6, 6))
+        K[:6, 6:] = -JA.T
+        K[6:, :6] = JA
         sol = np.linalg.solve(K, np.concatenate([fv, gam]))
         lam = np.zeros(7)
-        lam[A] = sol[6:]
+        lam[list(A)] = sol[6:]
         v = G.T @ u                                 # in-plane velocities of H1 and P3
         P_act = float(lam @ Ju)                     # only prescribed rows do work (others scleronomic)
-        P_app = float(F @ v)
+        P_app = float(F @ v) + float(Qd @ u)
         lr = self.m.lam_rope
-        P_m = float(dE[0] * lr * u[1] + dE[1] * lr * u[2] + dE[2] * mdot)
+        P_m = dE[0] * lr * u[1] + dE[1] * lr * u[2] + dE[2] * mdot
         return dict(qdd=sol[:6], lam=lam, p=p, F=F, P=(P_act, P_app, P_m), C=C, r=r, Ju=Ju, rd=rd, A=A)
 
     def rhs(self, t, x, phase):
-        e = self.evaluate(t, x[:6], x[6:12], phase)
-        return np.concatenate([x[6:12], e["qdd"], e["P"]])
+        """State derivative (q', u', energy-balance powers); a lean copy of :meth:`evaluate`."""
+        if phase == "dig" and self.m.friction["enabled"]:
+            e = self.evaluate(t, x[:6], x[6:12], phase)
+            return np.concatenate([x[6:12], e["qdd"], e["P"]])
+        # pure-Python assembly: for a 11x11 system the small numpy operations cost more than
+        # the arithmetic, so only the final solve goes through numpy
+        q, u = x[:6].tolist(), x[6:12].tolist()
+        mH, mdot = self.bucket_mass(t)
+        p = self.m.with_masses(q[1], q[2], mH).tolist()
+        M, f0, G, C, J, Jdq, dE = self.f.terms(q, u, p)
+        b = list(f0)
+        P_app = 0.0
+        if phase == "dig":     # cutting resistance + soil pick-up on the bucket (see applied())
+            vx = sum(G[4 * i] * u[i] for i in range(6))
+            vy = sum(G[4 * i + 1] * u[i] for i in range(6))
+            Fx, Fy = -mdot * vx, -mdot * vy
+            if self.m.cut_force_N > 0.0:
+                ca = self.m.carry_angle
+                cx = math.cos(ca) * self._bt[0] + math.sin(ca) * self._bn[0]
+                cy = math.cos(ca) * self._bt[1] + math.sin(ca) * self._bn[1]
+                Fx -= self.m.cut_force_N * cx
+                Fy -= self.m.cut_force_N * cy
+            for i in range(6):
+                b[i] += G[4 * i] * Fx + G[4 * i + 1] * Fy
+            P_app = Fx * vx + Fy * vy
+        c = self.c_hitch
+        w1 = u[5] + u[3]
+        w2 = u[5] - u[4]
+        A = ROWS[phase]
+        sc = self.sched
+        s0 = sc.swing(t)
+        s1 = (sc.drag_return if (sc.drag_return is not None and t >= sc.t_return) else sc.drag)(t)
+        s2 = sc.hoist(t) if sc.hoist is not None else (0.0, 0.0, 0.0)
+        ref = {0: s0, 1: s1, 2: s2, 6: (self.m.phi_dig, 0.0, 0.0)}
+        K = [M[6 * i:6 * i + 6] + [-J[6 * k + i] for k in A] for i in range(6)]
+        b[3] -= c * w1
+        b[4] += c * w2
+        b[5] -= c * (w1 + w2)
+        al, be = self.alpha, self.beta
+        Jus = []
+        for k in A:
+            row = J[6 * k:6 * k + 6]
+            K.append(row + [0.0] * len(A))
+            Ju = row[0] * u[0] + row[1] * u[1] + row[2] * u[2] + row[3] * u[3] + row[4] * u[4] + row[5] * u[5]
+            Jus.append(Ju)
+            rr, rrd, rrdd = ref.get(k, (0.0, 0.0, 0.0))
+            b.append(rrdd - Jdq[k] - al * (Ju - rrd) - be * (C[k] - rr))
+        _lu, _piv, sol, info = _dgesv(np.array(K), np.array(b))
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular constraint system at t = {t:.4f} s ({phase})")
+        lr = self.m.lam_rope
+        out = np.empty(15)
+        out[:6] = u
+        out[6:12] = sol[:6]
+        out[12] = sum(l * j for l, j in zip(sol[6:].tolist(), Jus))
+        out[13] = P_app - c * (w1 * w1 + w2 * w2)
+        out[14] = dE[0] * lr * u[1] + dE[1] * lr * u[2] + dE[2] * mdot
+        return out
 
     def _CJ(self, t, q, u):
         p = self.m.with_masses(q[1], q[2], self.bucket_mass(t)[0])
-        out = self.f.terms(q, u, p)
+        out = self.f.terms(list(map(float, q)), list(map(float, u)), p.tolist())
         return np.array(out[3]), np.array(out[4]).reshape(7, 6)
 
     def project(self, t, x, phase, iters: int = 4) -> np.ndarray:
@@ -252,13 +333,18 @@ def build_schedule(model: Model, scale: float = 1.0) -> Schedule:
     tk += a; vk += b
     a, b = trapezoid_knots(T2, T3, 0.0, cyc["drag_out_dump_m"], ramp)
     tk += a; vk += b
-    drag = Profile(tk, vk, m.q0[1])
-    ld3 = drag(T3)[0]
-    a, b = trapezoid_knots(T3, T4, 0.0, m.q0[1] - ld3, ramp)
-    drag = drag.extend(a, b)
+    drag = Profile(tk, vk, m.q0[1])      # dig, hoist_swing, then the (slack) pay-out while dumping
     sc = Schedule(bounds=[(n, a_ * scale, b_ * scale) for n, a_, b_ in bounds], swing=swing.scaled(scale),
-                  drag=drag.scaled(scale), hoist=None, scale=scale)
+                  drag=drag.scaled(scale), hoist=None, scale=scale, t_return=T3 * scale)
     return sc
+
+
+def drag_return_profile(model: Model, T3: float, ld3: float, v3: float, scale: float) -> Profile:
+    """Drag taut again after dumping: from its chord (length, rate) back to the initial length."""
+    cyc = model.cyc
+    T4 = T3 + cyc["return_s"]
+    a, b = trapezoid_knots(T3, T4, v3, model.m.q0[1] - ld3, cyc["ramp_s"])
+    return Profile([T3] + a, [v3] + b, ld3).scaled(scale)
 
 
 def hoist_profile(model: Model, T1: float, lh1: float, v1: float, lh0: float, scale: float) -> Profile:
@@ -273,7 +359,7 @@ def hoist_profile(model: Model, T1: float, lh1: float, v1: float, lh0: float, sc
     a, b = trapezoid_knots(T2, T3, 0.0, 0.0, ramp)
     tk += a; vk += b
     pr = Profile(tk, vk, lh1)
-    a, b = trapezoid_knots(T3, T4, 0.0, lh0 - pr(T3)[0], ramp)
+    a, b = trapezoid_knots(T3, T4, 0.0, lh0 - cyc["return_clearance_m"] - pr(T3)[0], ramp)
     return pr.extend(a, b).scaled(scale)
 
 
@@ -309,20 +395,31 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
     proj = s["stabilisation"] == "projection"
     method, rtol, atol = s["method"], s["rtol"], s["atol"]
     rows: list = []
+    # the energy-balance states (J) get an absolute tolerance of 1e-2 J
+    atol_v = np.concatenate([np.full(12, atol), np.full(3, 1e-2)])
+    h_last = None
 
     def sample(t, x, phase, left):
         q, u = x[:6], x[6:12]
         t_ref = np.nextafter(t, -np.inf) if left else t
         e = model.evaluate(t, q, u, phase, t_ref=t_ref)
         rows.append((t, phase, q.copy(), u.copy(), e["lam"], x[12:15].copy(), e["p"], e["F"],
-                     model.residual(e["C"], e["r"], phase), e["C"]))
+                     model.residual(e["C"], e["r"], phase), e["C"], e["r"]))
 
     def breakpoints():
         k = set([b for _, a, b in sched.bounds] + list(sched.swing.t) + list(sched.drag.t))
         if sched.hoist is not None:
             k.update(sched.hoist.t)
+        if sched.drag_return is not None:
+            k.update(sched.drag_return.t)
+        m_ = model.m
+        if m_.fill_rate > 0:   # the payload reaches the rated mass: the pick-up force stops
+            k.add((m_.rated_total_kg - m_.tare_kg) / m_.fill_rate * scale)
         if proj:
-            k.update(np.arange(t0, t_end, s.get("projection_dt_s", 1.0) * scale)[1:])
+            k.update(np.arange(t0, t_end, s["projection_dt_s"] * scale)[1:])
+            # transients after a constraint switch drift fastest: project every 0.05 s there
+            for _, a, _b in sched.bounds[1:]:
+                k.update(a + 0.05 * scale * np.arange(1, 20))
         return sorted(v for v in k if t0 + 1e-12 < v < t_end - 1e-12) + [t_end]
 
     pb = bar(total=len(times), desc="dynamics", unit="sample") if progress else None
@@ -337,13 +434,22 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
             sched.hoist = hoist_profile(model, ta / scale, float(C[2]), float(J[2] @ x[6:12]) * scale,
                                         lh_geo0, scale)
             continue
+        if phase == "return" and sched.drag_return is None:
+            C, J = model._CJ(ta, x[:6], x[6:12])
+            sched.drag_return = drag_return_profile(model, ta / scale, float(C[1]), float(J[1] @ x[6:12]) * scale,
+                                                    scale)
+            continue
         while i_out < len(times) and times[i_out] <= ta + 1e-12:
             i_out += 1  # pragma: no branch - first sample taken below
         sel = [tt for tt in times[i_out:] if tt <= tb + 1e-12]
         if ta == t0:
             sample(t0, x, sched.phase_at(t0), False)
-        sol = solve_ivp(model.rhs, (ta, tb), x, method=method, rtol=rtol, atol=atol, args=(phase,),
-                        dense_output=bool(sel))
+        sol = solve_ivp(model.rhs, (ta, tb), x, method=method, rtol=rtol, atol=atol_v, args=(phase,),
+                        dense_output=bool(sel), first_step=min(h_last, tb - ta) if h_last else None)
+        if _DEBUG:
+            print(f"  [{ta:8.3f}, {tb:8.3f}] {phase:12s} nfev={sol.nfev}", flush=True)
+        if len(sol.t) > 2:
+            h_last = float(sol.t[-2] - sol.t[-3])
         if not sol.success:
             raise RuntimeError(f"dynamics: integration failed at t = {ta:.3f} s ({phase}): {sol.message}")
         for tt in sel:
@@ -354,7 +460,7 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
             pb.update(len(sel))
         x = sol.y[:, -1]
         if proj:
-            x = model.project(tb, x, sched.phase_at(tb + 1e-12) if tb < t_end else phase)
+            x = model.project(tb, x, phase)
         ta = tb
     if pb is not None:
         pb.close()
@@ -362,7 +468,7 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
               q=np.array([r[2] for r in rows]), u=np.array([r[3] for r in rows]),
               lam=np.array([r[4] for r in rows]), machine=model.m, schedule=sched)
     names = model.f.AUX_NAMES
-    aux = [model.f.aux(r[2], r[3], r[6]) for r in rows]
+    aux = [model.f.aux(r[2].tolist(), r[3].tolist(), r[6].tolist()) for r in rows]
     col = lambda k: np.array([a[names.index(k)] for a in aux])
     run.data = {
         "W": np.array([r[5] for r in rows]),
@@ -373,6 +479,7 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
         "F_bucket": np.array([r[7][:2] for r in rows]),
         "F_friction": np.array([r[7][2:] for r in rows]),
         "lh_geo": np.array([r[9][2] for r in rows]),
+        "ref": np.array([r[10] for r in rows]),
         "lh_geo0": lh_geo0,
     }
     run.model = model

@@ -63,6 +63,8 @@ RIGGING = Section({
     "mass_kg": Num("kg", gt=0.0, doc="dump rope, spreader, hoist chains"),
     "hoist_chain_m": Num("m", gt=0.0, doc="hoist hitch E1 to bucket centre (E1H2)"),
     "level_angle_deg": Num("deg", gt=0.0, lt=90.0, doc="rigging angle E1F1 when the bucket hangs level"),
+    "hitch_damping_Nms": Num("N m s/rad", ge=0.0, default=0.0,
+                             doc="viscous damping of the rigging's rotation relative to each rope at its hitch"),
 }, doc="dump rope and rigging (body R)")
 
 BUCKET = Section({
@@ -107,6 +109,7 @@ CYCLE = Section({
     "hoist_in_m": Num("m", doc="hoist rope reeled in during hoist_swing"),
     "drag_out_hoist_m": Num("m", doc="drag rope paid out during hoist_swing"),
     "drag_out_dump_m": Num("m", doc="drag rope paid out while dumping"),
+    "return_clearance_m": Num("m", default=3.0, doc="hoist rope shorter than at the dig start when the cycle ends"),
     "swing_angle_deg": Num("deg", ge=-180.0, le=180.0, doc="swing to the spoil (trapezoidal profile)"),
     "swing_delay_s": Num("s", ge=0.0, doc="swing start after the end of digging"),
     "swing_accel_s": Num("s", gt=0.0, doc="swing acceleration (= deceleration) time"),
@@ -127,6 +130,7 @@ SOLVER = Section({
     "alpha": Num("1/s", default=1.0, ge=0.0, doc="Baumgarte velocity gain (C'' + alpha C' + beta C = 0)"),
     "beta": Num("1/s^2", default=0.25, ge=0.0, doc="Baumgarte position gain"),
     "output_dt_s": Num("s", default=0.05, gt=0.0, le=1.0, doc="sampling interval of the history"),
+    "projection_dt_s": Num("s", default=1.0, gt=0.0, doc="interval of the coordinate projection (0.1 s in the first second of each phase)"),
 }, default={}, doc="time integration")
 
 MACHINE_CASE = Section({

@@ -24,7 +24,8 @@ from scipy.optimize import minimize
 
 from .construction import Construction, Wire
 
-__all__ = ["Centreline", "wire_points", "wire_tangents", "wire_arc_length", "sampled_layer_clearances"]
+__all__ = ["Centreline", "wire_points", "wire_tangents", "wire_arc_length", "sampled_layer_clearances",
+           "sampled_interlayer_clearances"]
 
 
 @dataclass(frozen=True)
@@ -134,10 +135,12 @@ def sampled_layer_clearances(cons: Construction, cl: Centreline, n_s: int | None
 
     For each neighbour pair (i, i+1) of a layer, the distance between ``p_i(s)`` and
     ``p_{i+1}(s + ds)`` is sampled on a grid of ``s`` along the strand and ``ds`` in a window of
-    one wire spacing, then refined by a local minimisation.  On a bend the gap shrinks on the
-    inside of the bend, so this is the number to trust; for a straight strand it reproduces
-    :func:`geometry.construction.layer_clearance`.  Returns per layer ``{"layer", "clearance_m",
-    "s_m"}``.
+    1.5 wire spacings; each row's minimum over ``ds`` is refined by nested grids, the local
+    minima of these along ``s`` are the candidates, and the best few are refined in (s, ds)
+    by a local minimisation.
+    On a bend the gap shrinks on the inside of the bend (by micrometres), so this is the number
+    to trust; for a straight strand it reproduces :func:`geometry.construction.layer_clearance`.
+    Returns per layer ``{"layer", "clearance_m", "s_m"}``.
     """
     out = []
     Ltot = cl.length_m
@@ -145,31 +148,81 @@ def sampled_layer_clearances(cons: Construction, cl: Centreline, n_s: int | None
         if L.n_wires < 2:
             continue
         wires = [w for w in cons.wires if w.layer == L.number]
-        # axial spacing between neighbours ~ lay / n; search ds within +-1.5 of it
         span = 1.5 * L.lay_length_m / L.n_wires
         ns = n_s or int(min(4000, max(400, 40 * Ltot / (L.lay_length_m / L.n_wires))))
         s = np.linspace(0.0, Ltot, ns)
-        ds = np.linspace(-span, span, 121)
-        best = (math.inf, 0.0, 0.0, 0)
+        ds = np.linspace(-span, span, 61)
+        cands = []  # (interpolated distance, pair index, s, s + ds)
         for i, w in enumerate(wires):
             v = wires[(i + 1) % len(wires)]
             pw = wire_points(cl, w, s)
             S2 = np.clip(s[:, None] + ds[None, :], 0.0, Ltot)
             pv = wire_points(cl, v, S2.ravel()).reshape(ns, len(ds), 3)
             d = np.linalg.norm(pv - pw[:, None, :], axis=2)
-            j = np.unravel_index(np.argmin(d), d.shape)
-            if d[j] < best[0]:
-                best = (float(d[j]), float(s[j[0]]), float(S2[j]), i)
-        _, s0, s1, i = best
-        w, v = wires[i], wires[(i + 1) % len(wires)]
+            j = d.argmin(axis=1)
+            # refine each row's minimum over ds with nested grids (the bend changes gaps by um)
+            centre, width = S2[np.arange(ns), j], ds[1] - ds[0]
+            for _ in range(6):
+                g = np.clip(centre[:, None] + width * np.linspace(-1.0, 1.0, 11)[None, :], 0.0, Ltot)
+                dg = np.linalg.norm(wire_points(cl, v, g.ravel()).reshape(ns, 11, 3) - pw[:, None, :], axis=2)
+                k = dg.argmin(axis=1)
+                centre, width = g[np.arange(ns), k], width / 5
+            row = dg[np.arange(ns), k]
+            # local minima along s (including the ends)
+            is_min = np.r_[row[0] <= row[1], (row[1:-1] <= row[:-2]) & (row[1:-1] <= row[2:]), row[-1] <= row[-2]]
+            for k in np.flatnonzero(is_min):
+                cands.append((float(row[k]), i, float(s[k]), float(centre[k])))
+        cands.sort(key=lambda c: c[0])
+        best_d, best_s = math.inf, 0.0
+        for d0, i, s0, s1 in cands[:6]:
+            w, v = wires[i], wires[(i + 1) % len(wires)]
 
-        def dist(x: np.ndarray) -> float:
-            a = np.clip(x, 0.0, Ltot)
-            return float(np.linalg.norm(wire_points(cl, w, a[:1]) - wire_points(cl, v, a[1:])))
+            def dist(x: np.ndarray, w=w, v=v) -> float:
+                a = np.clip(x, 0.0, Ltot)
+                return float(np.linalg.norm(wire_points(cl, w, a[:1]) - wire_points(cl, v, a[1:])))
 
-        res = minimize(dist, np.array([s0, s1]), method="Nelder-Mead",
-                       options={"xatol": 1e-10, "fatol": 1e-13, "maxiter": 4000})
-        dmin = min(res.fun, best[0])
-        out.append({"layer": L.number, "clearance_m": dmin - L.wire_diameter_m,
-                    "s_m": float(np.clip(res.x[0], 0, Ltot))})
+            res = minimize(dist, np.array([s0, s1]), method="Nelder-Mead",
+                           options={"xatol": 1e-10, "fatol": 1e-13, "maxiter": 4000})
+            if res.fun < best_d:
+                best_d, best_s = float(res.fun), float(np.clip(res.x[0], 0, Ltot))
+        out.append({"layer": L.number, "clearance_m": best_d - L.wire_diameter_m, "s_m": best_s})
+    return out
+
+
+def sampled_interlayer_clearances(cons: Construction, cl: Centreline) -> list[dict[str, float]]:
+    """Smallest surface gap between a layer's wires and those of the layer below (core = layer 0).
+
+    Straight strands: exactly the layer's ``radial_gap_m`` (the tube around a helix spans
+    ``r +- R`` radially).  Over a sheave the helices are wound around a curved axis, so it is
+    sampled: KD-tree nearest neighbours on centreline points, refined by a local minimisation.
+    Returns per layer ``{"layer", "clearance_m", "s_m"}``.
+    """
+    from scipy.spatial import cKDTree
+
+    out = []
+    for L in cons.layers:
+        below = [w for w in cons.wires if w.layer == L.number - 1]
+        here = [w for w in cons.wires if w.layer == L.number]
+        R_below = below[0].radius_m
+        ds = min(L.wire_radius_m, R_below) / 4
+        s = np.linspace(0.0, cl.length_m, int(math.ceil(cl.length_m / ds)) + 1)
+        Pb = np.vstack([wire_points(cl, w, s) for w in below])
+        tree = cKDTree(Pb)
+        best = []
+        for w in here:
+            d, j = tree.query(wire_points(cl, w, s))
+            i = int(np.argmin(d))
+            best.append((float(d[i]), w, below[j[i] // len(s)], float(s[i]), float(s[j[i] % len(s)])))
+        best.sort(key=lambda b: b[0])
+        dmin, s_at = math.inf, 0.0
+        for d0, w, v, s0, s1 in best[:8]:
+            def dist(x: np.ndarray, w=w, v=v) -> float:
+                a = np.clip(x, 0.0, cl.length_m)
+                return float(np.linalg.norm(wire_points(cl, w, a[:1]) - wire_points(cl, v, a[1:])))
+            res = minimize(dist, np.array([s0, s1]), method="Nelder-Mead",
+                           options={"xatol": 1e-11, "fatol": 1e-14, "maxiter": 4000})
+            d = min(res.fun, d0)
+            if d < dmin:
+                dmin, s_at = d, float(np.clip(res.x[0], 0, cl.length_m))
+        out.append({"layer": L.number, "clearance_m": dmin - L.wire_radius_m - R_below, "s_m": s_at})
     return out

@@ -23,7 +23,7 @@ import numpy as np
 from .centreline import Centreline, wire_points
 from .construction import Construction, Wire
 
-__all__ = ["strand_parameter", "project_to_wire", "curved_edges"]
+__all__ = ["strand_parameter", "project_to_wire", "curved_edges", "p2_volumes"]
 
 
 def strand_parameter(cl: Centreline, X: np.ndarray) -> np.ndarray:
@@ -50,7 +50,7 @@ def project_to_wire(cl: Centreline, w: Wire, X: np.ndarray) -> np.ndarray:
     # the closest centreline point lies within ~R (1 + 2 tan(alpha)) + r of s0 along the strand
     half = w.radius_m * (1 + 2 * math.tan(w.lay_angle_rad)) + w.helix_radius_m * math.sin(w.lay_angle_rad)
     centre, span = s0, half
-    for n in (81, 21, 21, 21, 21):
+    for n in (21, 11, 11, 11, 11, 11):  # nested grids: window shrinks 10 x then 5 x per level
         grid = np.linspace(-1.0, 1.0, n)
         S = centre[:, None] + span * grid[None, :]
         P = wire_points(cl, w, S.ravel()).reshape(len(X), n, 3)
@@ -78,7 +78,7 @@ def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
     of each edge), ``a``/``b`` (end vertex coordinates), ``mid`` (the curved mid-point).
     """
     names = [w.name for w in cons.wires] + (["sheave"] if sg is not None else [])
-    body, A, B, M = [], [], [], []
+    body, A, B, M, IJ = [], [], [], [], []
     for w in cons.wires:
         lat = _edges(tris[f"{w.name}_lateral"])
         ends = np.vstack([_edges(tris[f"{w.name}_end0"]), _edges(tris[f"{w.name}_end1"])])
@@ -90,9 +90,13 @@ def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
         for s_end in (0.0, cl.length_m):
             c, t, _, _ = (a[0] for a in cl.frame(np.array([s_end])))
             on = rim & (np.abs((mid - c) @ t) < 1e-9)
-            proj[on] -= ((proj[on] - c) @ t)[:, None] * t
+            x = proj[on]
+            for _ in range(8):  # alternate projections onto plane and tube -> their intersection
+                x = x - ((x - c) @ t)[:, None] * t
+                x = project_to_wire(cl, w, x)
+            proj[on] = x - ((x - c) @ t)[:, None] * t
         body.append(np.full(len(lat), w.id, dtype=np.int32))
-        A.append(X[lat[:, 0]]); B.append(X[lat[:, 1]]); M.append(proj)
+        A.append(X[lat[:, 0]]); B.append(X[lat[:, 1]]); M.append(proj); IJ.append(lat)
     if sg is not None:
         bid = cons.n_wires
         g = _edges(tris["sheave_groove"])
@@ -108,6 +112,59 @@ def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
         projb = np.column_stack([midb[:, 0] * f, midb[:, 1], midb[:, 2] * f])
         for e, p in ((g, proj), (bo, projb)):
             body.append(np.full(len(e), bid, dtype=np.int32))
-            A.append(X[e[:, 0]]); B.append(X[e[:, 1]]); M.append(p)
+            A.append(X[e[:, 0]]); B.append(X[e[:, 1]]); M.append(p); IJ.append(e)
     return {"names": np.array(names), "body": np.concatenate(body), "a": np.vstack(A), "b": np.vstack(B),
-            "mid": np.vstack(M)}
+            "mid": np.vstack(M), "_edges": np.vstack(IJ)}
+
+
+#: vertex pairs of the six P2 edge nodes (barycentric numbering)
+_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def p2_volumes(X: np.ndarray, T: np.ndarray, edges: np.ndarray, mids: np.ndarray) -> tuple[np.ndarray, float, int]:
+    """Volumes (m^3) of tets whose edges ``edges`` (k, 2) have curved mid-points ``mids`` (k, 3).
+
+    Isoparametric P2 map; ``det J`` is cubic, so a degree-3 rule integrates the volume exactly.
+    Returns (volume per tet, smallest min/max det J ratio over curved tets, inverted count).
+    """
+    from skfem.quadrature import get_quadrature
+    from skfem.refdom import RefTet
+
+    n = np.int64(len(X))
+    key = np.sort(edges, axis=1).astype(np.int64)
+    key = key[:, 0] * n + key[:, 1]
+    order = np.argsort(key)
+    a, b, c, d = (X[T[:, k]] for k in range(4))
+    vol = np.abs(np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a)) / 6
+    mid = np.empty((len(T), 6, 3))
+    curved = np.zeros(len(T), bool)
+    for e, (i, j) in enumerate(_EDGES):
+        lo, hi = np.minimum(T[:, i], T[:, j]), np.maximum(T[:, i], T[:, j])
+        k = lo.astype(np.int64) * n + hi
+        pos = np.clip(np.searchsorted(key, k, sorter=order), 0, len(order) - 1)
+        hit = key[order[pos]] == k
+        mid[:, e] = 0.5 * (X[T[:, i]] + X[T[:, j]])
+        mid[hit, e] = mids[order[pos[hit]]]
+        curved |= hit
+    if not curved.any():
+        return vol, 1.0, 0
+    qp, qw = get_quadrature(RefTet, 3)
+    V = np.stack([X[T[curved, k]] for k in range(4)] + [mid[curved, e] for e in range(6)], axis=1)  # (m, 10, 3)
+    dets = []
+    for q in range(qp.shape[1]):
+        x, y, z = qp[:, q]
+        L = np.array([1 - x - y - z, x, y, z])
+        dL = np.array([[-1.0, -1.0, -1.0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+        G = np.empty((10, 3))
+        for k in range(4):
+            G[k] = (4 * L[k] - 1) * dL[k]
+        for e, (i, j) in enumerate(_EDGES):
+            G[4 + e] = 4 * (L[i] * dL[j] + L[j] * dL[i])
+        J = np.einsum("mka,kb->mab", V, G)  # dx_a / dxi_b
+        dets.append(np.linalg.det(J))
+    D = np.stack(dets, axis=1)
+    vol[curved] = (np.abs(D) * qw[None, :]).sum(axis=1) if (D > 0).all() or (D < 0).all() else (D * qw).sum(axis=1)
+    s = np.sign(np.median(D))
+    Ds = D * s
+    ratio = float((Ds.min(axis=1) / Ds.max(axis=1)).min())
+    return vol, ratio, int((Ds.min(axis=1) <= 0).sum())

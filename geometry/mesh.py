@@ -6,6 +6,7 @@ under ``<cache root>/meshes/<hash>/`` by a content hash of the ``[strand]``, ``[
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -21,13 +22,13 @@ from ropefem.cache import cache_root, content_hash
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import status
 
-from .centreline import Centreline, sampled_layer_clearances, wire_arc_length
+from .centreline import Centreline, sampled_interlayer_clearances, sampled_layer_clearances, wire_arc_length
 from .construction import Construction
 
 __all__ = ["StrandMesh", "build_mesh", "mesh_key", "GEOMETRY_VERSION", "ALGORITHMS"]
 
 #: bump when a code change alters meshes, so cached ones are not reused
-GEOMETRY_VERSION = "1"
+GEOMETRY_VERSION = "2"
 
 #: ``[mesh].algorithm`` -> gmsh ``Mesh.Algorithm3D``
 ALGORITHMS = {"hxt": 10, "delaunay": 1}
@@ -94,25 +95,29 @@ def build_mesh(case: dict[str, Any], cache_dir: Path | None = None, progress: bo
     root = Path(cache_dir) if cache_dir is not None else cache_root()
     key = mesh_key(case)
     final = root / "meshes" / key
-    if all((final / f).is_file() for f in ("mesh.json", "mesh.msh", "mesh.vtu", "mesh_p2.npz")):
+    if _complete(final):
         if progress:
             status(f"mesh: reusing cached mesh {final}")
-        import json
-
         return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
     try:
-        info = _mesh_into(case, tmp, key, progress)
+        _mesh_into(case, tmp, key, progress)
         try:
             os.replace(tmp, final)
-        except OSError:  # another process cached the same mesh meanwhile: keep theirs
-            if not (final / "mesh.json").is_file():
-                raise
+        except OSError:
+            if not _complete(final):  # an incomplete leftover: replace it (else: another process won)
+                shutil.rmtree(final, ignore_errors=True)
+                os.replace(tmp, final)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
-    return StrandMesh(final / "mesh.msh", info)
+    # ``info`` is exactly mesh.json (plain JSON types), whether built now or reused
+    return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
+
+
+def _complete(folder: Path) -> bool:
+    return all((folder / f).is_file() for f in ("mesh.json", "mesh.msh", "mesh.vtu", "mesh_p2.npz"))
 
 
 def _sizes(cons: Construction, mesh: dict[str, Any]) -> dict[str, float]:
@@ -127,6 +132,13 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     from .build import UNIT, build_model, sheave_geometry
 
     t_start = time.perf_counter()
+    phases: dict[str, float] = {}
+
+    def lap(name: str, t0: list[float] = [t_start]) -> None:
+        now = time.perf_counter()
+        phases[name] = round(now - t0[0], 2)
+        t0[0] = now
+
     cons = Construction.from_strand(case["strand"])
     pl, ms = case["placement"], case["mesh"]
     cl = Centreline.from_placement(pl)
@@ -142,30 +154,46 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
         model = build_model(cons, cl, sg, pts_per_turn=ms["points_per_turn"], show_progress=show)
         _set_sizes(model, cons, cl, sg, sizes, ms)
         _groups(model, cons)
+        lap("geometry")
         gmsh.option.setNumber("Mesh.Algorithm3D", ALGORITHMS[ms["algorithm"]])
         gmsh.option.setNumber("Mesh.Optimize", 1 if ms["optimize"] else 0)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        gmsh.option.setNumber("Mesh.Binary", 0)
+        gmsh.option.setNumber("Mesh.Binary", 1)
         if show:
             status("mesh: generating tetrahedra")
         gmsh.model.mesh.generate(3)
+        lap("tetrahedra")
+        if getattr(model, "helper_points", None):  # size-field helpers: drop them and their nodes
+            gmsh.model.removeEntities([(0, t) for t in model.helper_points])
         data = _extract(model, cons)
         gmsh.option.setNumber("Mesh.ScalingFactor", 1.0 / UNIT)
         with atomic_path(out / "mesh.msh") as tmp:
             gmsh.write(str(tmp))
     finally:
         gmsh.finalize()
-    from .curved import curved_edges
+    lap("extract_write_msh")
+    from .curved import curved_edges, p2_volumes
 
     curved = curved_edges(cons, cl, sg, data["X"], data["tris"])
     with atomic_path(out / "mesh_p2.npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **curved)
-    _check_and_clean_msh(out / "mesh.msh", data["n_nodes"])
+            np.savez_compressed(fh, **{k: v for k, v in curved.items() if not k.startswith("_")})
+    n_file = _msh_node_count(out / "mesh.msh")
+    if n_file != data["n_nodes"]:  # gmsh saves only the physical groups' nodes (Mesh.SaveAll = 0)
+        raise RuntimeError(f"mesh.msh holds {n_file} nodes, the tetrahedra use {data['n_nodes']}")
+    lap("curved_edges")
     _write_vtu(out / "mesh.vtu", data)
-    data["p2"] = _p2_volumes(out / "mesh.msh", out / "mesh_p2.npz")
+    lap("write_vtu")
+    vol_el, ratio, n_inv = p2_volumes(data["X"], data["T"], curved["_edges"], curved["mid"])
+    data["p2"] = {"volumes": {}, "min_jacobian_ratio": ratio, "n_inverted": n_inv}
+    names = [w.name for w in cons.wires] + (["sheave"] if sg is not None else [])
+    for bid, name in enumerate(names):
+        data["p2"]["volumes"][name] = float(vol_el[data["wire_id"] == bid].sum())
+    lap("p2_volumes")
     info = _info(case, cons, cl, sg, model, data, sizes, key)
+    lap("clearances_info")
     info["time_s"] = round(time.perf_counter() - t_start, 2)
+    info["time_phases_s"] = phases
     write_json(out / "mesh.json", info)
     if show:
         status(f"mesh: {info['n_elements']} tets, {info['n_nodes']} nodes, min SICN {info['quality']['min_sicn']:.3f}"
@@ -220,7 +248,8 @@ def _contact_field(model, cons, cl, sg, sizes) -> int:
 
     Contact lines: where each helical wire rests on the layer below (the wire's innermost
     line, at helix radius ``r - R``) and, over a sheave, the groove bottom line of the strand.
-    They are sampled as points of a MathEval-free Distance field (no model entities added).
+    They are sampled as free model points for a Distance field; the points (and their mesh
+    nodes) are removed again after meshing.
     """
     import gmsh
 
@@ -356,44 +385,24 @@ def quadratic_mesh(m, p2_path: Path):
     return MeshTet2(doflocs, m.t, _boundaries=m._boundaries, _subdomains=m._subdomains)
 
 
-def _p2_volumes(msh: Path, p2: Path) -> dict[str, Any]:
-    """Per-body volumes (m^3) of the curved quadratic-geometry mesh and its smallest Jacobian ratio."""
-    from skfem import Basis, ElementTetP0, MeshTet
+def _msh_node_count(path: Path) -> int:
+    """Number of nodes declared in a binary MSH 4.1 file's $Nodes header (cheap, no full read)."""
+    import struct
 
-    m2 = quadratic_mesh(MeshTet.load(str(msh)), p2)
-    basis = Basis(m2, ElementTetP0(), intorder=4)
-    vol_el = basis.dx.sum(axis=1)
-    det = basis.mapping.detDF(basis.X)
-    ratio = float((det.min(axis=1) / det.max(axis=1)).min())
-    vols = {name: float(vol_el[ix].sum()) for name, ix in m2.subdomains.items() if not name.startswith("gmsh:")}
-    return {"volumes": vols, "min_jacobian_ratio": ratio, "n_inverted": int((det.min(axis=1) <= 0).sum())}
-
-
-def _check_and_clean_msh(path: Path, n_used: int) -> None:
-    """Make sure the MSH holds no nodes outside the tetrahedra (rewrite via meshio if it does)."""
-    import meshio
-
-    m = meshio.read(path)
-    used = np.zeros(len(m.points), bool)
-    for block in m.cells:
-        used[block.data.ravel()] = True
-    tet_used = np.zeros(len(m.points), bool)
-    for block in m.cells:
-        if block.type == "tetra":
-            tet_used[block.data.ravel()] = True
-    if used.all() and (used == tet_used).all():
-        return
-    keep = tet_used
-    new = np.cumsum(keep) - 1
-    cells, cell_data = [], {k: [] for k in m.cell_data}
-    for i, block in enumerate(m.cells):
-        ok = keep[block.data].all(axis=1)
-        cells.append((block.type, new[block.data[ok]]))
-        for k in m.cell_data:
-            cell_data[k].append(m.cell_data[k][i][ok])
-    out = meshio.Mesh(m.points[keep], cells, cell_data=cell_data, field_data=m.field_data)
-    with atomic_path(path) as tmp:
-        meshio.write(tmp, out, file_format="gmsh", binary=False)
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+        while b"$Nodes\n" not in head:
+            more = fh.read(1 << 20)
+            if not more:
+                return -1
+            head += more
+        i = head.index(b"$Nodes\n") + len(b"$Nodes\n")
+        fmt = head[head.index(b"$MeshFormat\n") + 12:].split(b"\n", 1)[0].split()
+        size_t = int(fmt[2])
+        if len(head) < i + 4 * size_t:
+            head += fh.read(4 * size_t)
+    code = {4: "I", 8: "Q"}[size_t]
+    return int(struct.unpack(f"<4{code}", head[i:i + 4 * size_t])[1])
 
 
 def _write_vtu(path: Path, data: dict[str, Any]) -> None:
@@ -411,9 +420,8 @@ def _write_vtu(path: Path, data: dict[str, Any]) -> None:
 
 def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
     """The content of mesh.json (issue 2 keys plus INTERFACES.md extras)."""
-    from .build import SheaveGeometry  # noqa: F401  (documents the sheave fields)
-
     sampled = {c["layer"]: c for c in sampled_layer_clearances(cons, cl)}
+    radial = {c["layer"]: c for c in sampled_interlayer_clearances(cons, cl)}
     wires = []
     for w in cons.wires:
         arc = wire_arc_length(cl, w)
@@ -438,7 +446,8 @@ def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
                        "lay_length_m": L.lay_length_m, "direction": L.direction,
                        "helix_radius_m": L.helix_radius_m, "lay_angle_rad": L.lay_angle_rad,
                        "clearance_straight_m": L.clearance_m if L.n_wires > 1 else None,
-                       "clearance_m": sampled[L.number]["clearance_m"] if L.number in sampled else None})
+                       "clearance_m": sampled[L.number]["clearance_m"] if L.number in sampled else None,
+                       "interlayer_clearance_m": radial[L.number]["clearance_m"]})
     gaps = [x["clearance_m"] for x in layers if x["clearance_m"] is not None]
     placement = dict(case["placement"])
     if sg is not None:
@@ -463,6 +472,7 @@ def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
         "wires": wires,
         "layers": layers,
         "min_clearance_m": min(gaps) if gaps else None,
+        "min_interlayer_clearance_m": min(x["interlayer_clearance_m"] for x in layers) if layers else None,
         "ends": {"end0": cl.end(0), "end1": cl.end(1)},
         "placement": placement,
         "mesh": dict(case["mesh"]),

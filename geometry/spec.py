@@ -15,7 +15,7 @@ LAYER = Section({
     "direction": Str(choices=("S", "Z"), doc="lay direction: Z right-hand helix, S left-hand"),
     "radial_gap_m": Num("m", default=0.0, ge=0.0, le=0.01,
                         doc="extra radial gap to the layer below (0 = resting on it)"),
-    "phase_rad": Num("rad", default=0.0, ge=-6.2832, le=6.2832, doc="angular position of wire 0 at z = 0"),
+    "phase_rad": Num("rad", default=0.0, ge=-6.2832, le=6.2832, doc="angle of wire 0 at end 0 (s = 0), from the frame's n axis"),
 }, doc="one layer of helical wires, listed from the core outwards")
 
 STRAND = Section({
@@ -77,7 +77,8 @@ def check(case: dict[str, Any]) -> None:
     if pl["kind"] == "straight":
         if pl["length_m"] is None:
             raise CaseError("placement.length_m", None, "> 0 (m) for a straight strand", "missing key")
-        for key in ("sheave_pitch_diameter_m", "groove_radius_m", "wrap_angle_rad", "tangent_length_m"):
+        for key in ("sheave_pitch_diameter_m", "groove_radius_m", "wrap_angle_rad", "tangent_length_m",
+                    "sheave_bore_diameter_m"):
             if pl[key] is not None:
                 raise CaseError(f"placement.{key}", pl[key], "only with kind = 'sheave'", "not used")
         return
@@ -94,3 +95,26 @@ def check(case: dict[str, Any]) -> None:
     if pl["groove_radius_m"] is not None and pl["groove_radius_m"] < rs:
         raise CaseError("placement.groove_radius_m", pl["groove_radius_m"],
                         f">= strand radius {rs:g} m", "groove narrower than the strand")
+    _check_bent_clearance(case)
+    bore = pl["sheave_bore_diameter_m"]
+    bottom = pl["sheave_pitch_diameter_m"] - 2 * (rs + pl["groove_gap_m"])  # groove-bottom diameter
+    if bore is not None and bore > bottom - 2 * rs:
+        raise CaseError("placement.sheave_bore_diameter_m", bore,
+                        f"<= {bottom - 2 * rs:g} m (groove-bottom diameter - 2 strand radii)",
+                        "rim too thin")
+
+
+def _check_bent_clearance(case: dict[str, Any]) -> None:
+    """Bending closes the in-layer gaps on the inside of the bend: reject a layer that overlaps there."""
+    from .centreline import Centreline, sampled_layer_clearances
+    from .construction import Construction
+
+    cons = Construction.from_strand(case["strand"], check=False)
+    pl = case["placement"]
+    for c in sampled_layer_clearances(cons, Centreline.from_placement(pl)):
+        if c["clearance_m"] < 0:
+            i = c["layer"] - 1
+            raise CaseError("placement.sheave_pitch_diameter_m", pl["sheave_pitch_diameter_m"],
+                            f"a larger sheave or more side clearance in strand.layers[{i}]",
+                            f"strand.layers[{i}] wires overlap by {-c['clearance_m'] * 1e3:.4f} mm on the "
+                            f"inside of the bend at")

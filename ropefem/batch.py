@@ -80,59 +80,59 @@ class Batch:
     ids: list[str] = field(default_factory=list)
 
 
-def _parse_key(key: str) -> list[tuple[str, int | None]]:
+def _parse_key(key: str, where: str = "sweep.") -> list[tuple[str, int | None]]:
     parts = []
     for token in key.split("."):
         m = _KEY_RE.match(token)
         if not m:
-            raise CaseError(f"sweep.{key}", key, "a dotted case key such as 'load.axial_force_N' "
+            raise CaseError(f"{where}{key}", key, "a dotted case key such as 'load.axial_force_N' "
                             "or 'strand.layers[0].lay_length_m'", "malformed key")
         parts.append((m.group(1), int(m.group(2)) if m.group(2) is not None else None))
     return parts
 
 
-def _check_key(key: str) -> list[tuple[str, int | None]]:
+def _check_key(key: str, where: str = "sweep.") -> list[tuple[str, int | None]]:
     """Resolve ``key`` against the strand case spec (unknown keys are errors)."""
-    parts = _parse_key(key)
+    parts = _parse_key(key, where)
     spec: Any = strand_case_spec()
     for i, (name, index) in enumerate(parts):
         fields = spec.fields if isinstance(spec, Section) else {}
         if name not in fields:
-            raise CaseError(f"sweep.{key}", name, "keys " + ", ".join(fields), "unknown case key")
+            raise CaseError(f"{where}{key}", name, "keys " + ", ".join(fields), "unknown case key")
         spec = fields[name]
         if isinstance(spec, Table):
             if index is None:
-                raise CaseError(f"sweep.{key}", name, f"{name}[index]", "array of tables needs an index")
+                raise CaseError(f"{where}{key}", name, f"{name}[index]", "array of tables needs an index")
             spec = spec.item
         elif index is not None:
-            raise CaseError(f"sweep.{key}", f"{name}[{index}]", name, "not an array of tables")
+            raise CaseError(f"{where}{key}", f"{name}[{index}]", name, "not an array of tables")
     if isinstance(spec, (Section, Table)):
-        raise CaseError(f"sweep.{key}", key, "a key holding a value, not a table", "not a value")
+        raise CaseError(f"{where}{key}", key, "a key holding a value, not a table", "not a value")
     return parts
 
 
-def set_key(data: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
+def set_key(data: dict[str, Any], key: str, value: Any, where: str = "sweep.") -> dict[str, Any]:
     """A deep copy of the raw case ``data`` with dotted ``key`` set to ``value``."""
     out = copy.deepcopy(data)
     node: Any = out
-    parts = _parse_key(key)
+    parts = _parse_key(key, where)
     for depth, (name, index) in enumerate(parts):
         last = depth == len(parts) - 1
         if index is not None:
             seq = node.get(name)
             if not isinstance(seq, list) or index >= len(seq):
                 have = len(seq) if isinstance(seq, list) else 0
-                raise CaseError(f"sweep.{key}", index, f"an index below {have}", "no such entry in the base case")
+                raise CaseError(f"{where}{key}", index, f"an index below {have}", "no such entry in the base case")
             node = seq[index]
             if last:
-                raise CaseError(f"sweep.{key}", key, "a key holding a value", "not a value")
+                raise CaseError(f"{where}{key}", key, "a key holding a value", "not a value")
             continue
         if last:
             node[name] = value
         else:
             node = node.setdefault(name, {})
             if not isinstance(node, dict):
-                raise CaseError(f"sweep.{key}", node, "a table", "not a table in the base case")
+                raise CaseError(f"{where}{key}", node, "a table", "not a table in the base case")
     return out
 
 
@@ -199,6 +199,36 @@ def load_batch(path: str | Path) -> Batch:
     return batch
 
 
+def parse_value(text: str) -> Any:
+    """A TOML value (``2.0e4``, ``true``, ``"S"``); anything else is taken as a string."""
+    from .case import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def load_case_with(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """:func:`ropefem.case.load_case` with ``KEY=VALUE`` overrides (``ropefem run --set``)."""
+    from .case import _cross_checks, load_case
+
+    if not overrides:
+        return load_case(path)
+    data = read_toml(path)
+    for item in overrides:
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not key:
+            raise CaseError("--set", item, "KEY=VALUE, e.g. fatigue.n_load_levels=3", "malformed override")
+        _check_key(key, where="--set ")
+        data = set_key(data, key, parse_value(text.strip()), where="--set ")
+    case = validate(strand_case_spec(), data)
+    case["_path"] = str(Path(path).resolve())
+    _cross_checks(case)
+    return case
+
+
 def _params_text(params: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v!r}" for k, v in params.items())
 
@@ -247,11 +277,12 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
         return {"id": task["id"], "skipped": True, "time_s": 0.0}
     _manifest_append(out_root / "manifest.jsonl", {"event": "start", "id": task["id"], "pid": os.getpid(),
                                                    "host": socket.gethostname(), "t": time.time()})
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with _quiet():
         run_case(task["case"], final, stages=task["stages"], cache_dir=task["cache_dir"],
                  render=task["render"], report=True, progress=False)
-    return {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "pid": os.getpid()}
+    return {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0, "pid": os.getpid()}
 
 
 # ----------------------------------------------------------------------------- status, summary
@@ -305,7 +336,7 @@ def _row(batch: Batch, i: int, status: str, out_root: Path) -> dict[str, Any]:
                     "max_principal_Pa": top.get("max_principal_Pa"),
                     "converged": all(bool(lv.get("converged")) for lv in levels) if levels else None,
                     "newton_iterations": top.get("newton_iterations"),
-                    "flags": "; ".join(res.get("flags") or [])})
+                    "n_flags": len(res.get("flags") or [])})
         fat = res.get("fatigue") or {}
         summ = fat.get("summary", {}) if isinstance(fat.get("summary"), dict) else {}
         for k in sorted(summ):
@@ -426,6 +457,9 @@ def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int) 
     # worker-saturation 1.0: a worker holds only the case it runs, so a crash blames that case alone
     with dask.config.set({"distributed.scheduler.allowed-failures": retries,
                           "distributed.scheduler.worker-saturation": 1.0,
+                          # the statistical profiler samples every thread each 10 ms: ~10 % of a
+                          # GIL-bound FE solve; we do not use it
+                          "distributed.worker.profile.enabled": False,
                           "distributed.worker.daemon": False, "distributed.logging.distributed": "error"}):
         import warnings
 
@@ -496,6 +530,7 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
                 if not result.get("skipped"):
                     ran.append(cid)
                 _manifest_append(manifest, {"event": "done", "id": cid, "time_s": result.get("time_s"),
+                                            "cpu_s": result.get("cpu_s"), "pid": result.get("pid"),
                                             "skipped": bool(result.get("skipped")), "t": time.time()})
             else:
                 msg = f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"

@@ -49,7 +49,7 @@ from .progress import status
 from .schema import CaseError
 
 __all__ = [
-    "STAGES", "StageUnavailable", "get_stage", "required_stages", "check_stages",
+    "STAGES", "StageUnavailable", "StageFailed", "get_stage", "required_stages", "check_stages",
     "Prepared", "RunResult", "prepare", "run_case", "run", "mesh_key", "solution_key", "loads_key",
     "case_key", "file_lock", "publish_dir", "strip_timings",
 ]
@@ -70,6 +70,23 @@ _STAGE_OF = {"load_machine_case": "dynamics", "simulate": "dynamics", "build_mes
 
 #: keys that carry wall-clock time; kept out of deterministic result files
 _TIMING_KEYS = {"time_s", "timings", "wall_s", "elapsed_s"}
+
+
+class StageFailed(RuntimeError):
+    """A stage raised while running (solver divergence, gmsh failure, ...): names the stage."""
+
+
+@contextmanager
+def _step(name: str, index: int, total: int) -> Iterator[Any]:
+    """Timed pipeline step; an unexpected exception becomes :class:`StageFailed` naming it."""
+    try:
+        with stage_timer(name, index, total) as t:
+            yield t
+    except (CaseError, StageUnavailable, StageFailed, KeyboardInterrupt):
+        raise
+    except Exception as exc:  # noqa: BLE001 - re-raised with the stage named, cause chained
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise StageFailed(f"{name} failed: {type(exc).__name__}: {first}") from exc
 
 
 class StageUnavailable(RuntimeError):
@@ -228,10 +245,15 @@ def _link_tree(src: Path, dst: Path) -> None:
             shutil.copy2(item, target)
 
 
+def _is_timing(key: str) -> bool:
+    return key in _TIMING_KEYS or key.startswith(("time_", "timing", "wall_")) or key.endswith(("_time_s", "_wall_s"))
+
+
 def strip_timings(obj: Any) -> Any:
-    """``obj`` without wall-clock keys (``time_s``, ``timings``...), for deterministic files."""
+    """``obj`` without wall-clock keys (``time_s``, ``time_phases_s``, ``timings``, ``wall_s``...),
+    for deterministic files."""
     if isinstance(obj, dict):
-        return {k: strip_timings(v) for k, v in obj.items() if k not in _TIMING_KEYS}
+        return {k: strip_timings(v) for k, v in obj.items() if not _is_timing(k)}
     if isinstance(obj, (list, tuple)):
         return [strip_timings(v) for v in obj]
     return obj
@@ -261,13 +283,17 @@ def _cached_history(source: dict[str, Any], cache: Path, progress: bool) -> tupl
     return LoadHistory.read_csv(folder / "loads.csv", meta=meta), key, hit
 
 
-def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str]:
+def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str, bool]:
+    """(mesh, key, built): ``built`` is False when the mesh came from the cache."""
     key = mesh_key(case)
-    # stage 2 caches by its own geometry hash; the lock keeps concurrent workers from meshing
-    # the same geometry twice (the second one waits, then finds the cached file)
+    # stage 2 caches under <cache>/meshes/ by its own geometry hash; the lock keeps concurrent
+    # workers from meshing the same geometry twice (the second waits, then finds it cached)
+    meshes = cache / "meshes"
     with file_lock(cache / "locks" / f"mesh-{key}.lock"):
+        before = set(os.listdir(meshes)) if meshes.is_dir() else set()
         mesh = get_stage("build_mesh")(case, cache_dir=cache, progress=progress)
-    return mesh, key
+        after = set(os.listdir(meshes)) if meshes.is_dir() else set()
+    return mesh, key, bool({n for n in after - before if not n.startswith(".")})
 
 
 def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cache: Path,
@@ -369,7 +395,7 @@ def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None =
         prep.source = load_source(case)
     if full:
         cache = Path(cache_dir) if cache_dir is not None else cache_root()
-        with stage_timer("dynamics (load history)", 1, 5) as t:
+        with _step("dynamics (load history)", 1, 5) as t:
             prep.history, prep.loads_key, prep.loads_cached = _cached_history(prep.source, cache, progress)
         prep.timings["dynamics_s"] = t.seconds
         levels = get_stage("load_levels")(case, prep.history)
@@ -392,9 +418,15 @@ class RunResult:
     figures: list[str]          # PNGs relative to out_dir
 
 
+def _wires(res: dict[str, Any]) -> list[dict[str, Any]]:
+    """The wires of a solve's results (the FE stage lists the sheave too, with layer < 0)."""
+    return [w for w in res.get("wires", []) if int(w.get("layer", 0)) >= 0 and w.get("name") != "sheave"]
+
+
 def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: str) -> dict[str, Any]:
-    wires = res.get("wires", [])
-    hot = max(wires, key=lambda w: w.get("max_von_mises_Pa", float("-inf")), default=None)
+    wires = _wires(res)
+    hot = max((w for w in wires if w.get("max_von_mises_Pa") is not None),
+              key=lambda w: w["max_von_mises_Pa"], default=None)
     return {
         "axial_force_N": force_N if force_N is not None else res.get("applied_axial_force_N"),
         "solution_key": key, "dir": rel,
@@ -402,8 +434,8 @@ def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: st
         "dofs": res.get("dofs"), "reaction_force_N": res.get("reaction_force_N"),
         "axial_strain": res.get("axial_strain"), "end_torque_Nm": res.get("end_torque_Nm"),
         "max_von_mises_Pa": hot.get("max_von_mises_Pa") if hot else None,
-        "max_principal_Pa": max((w.get("max_principal_Pa", float("-inf")) for w in wires), default=None)
-        if wires and any("max_principal_Pa" in w for w in wires) else None,
+        "max_principal_Pa": max((w["max_principal_Pa"] for w in wires if w.get("max_principal_Pa") is not None),
+                                default=None),
         "hot_spot": ({"wire": hot.get("name", hot.get("id")), "layer": hot.get("layer"),
                       "location_m": hot.get("location_m")} if hot else None),
         "flags": res.get("flags", []),
@@ -413,7 +445,7 @@ def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: st
 def _layer_table(res: dict[str, Any]) -> list[dict[str, Any]]:
     """Per layer: wire count, mean wire axial force (N), max von Mises and principal (Pa)."""
     layers: dict[int, list[dict[str, Any]]] = {}
-    for w in res.get("wires", []):
+    for w in _wires(res):
         layers.setdefault(int(w.get("layer", 0)), []).append(w)
     rows = []
     for layer in sorted(layers):
@@ -422,8 +454,10 @@ def _layer_table(res: dict[str, Any]) -> list[dict[str, Any]]:
         rows.append({
             "layer": layer, "n_wires": len(ws),
             "mean_axial_force_N": sum(forces) / len(forces) if forces else None,
-            "max_von_mises_Pa": max((w.get("max_von_mises_Pa", float("-inf")) for w in ws), default=None),
-            "max_principal_Pa": max((w["max_principal_Pa"] for w in ws if "max_principal_Pa" in w), default=None),
+            "max_von_mises_Pa": max((w["max_von_mises_Pa"] for w in ws if w.get("max_von_mises_Pa") is not None),
+                                    default=None),
+            "max_principal_Pa": max((w["max_principal_Pa"] for w in ws if w.get("max_principal_Pa") is not None),
+                                    default=None),
         })
     return rows
 
@@ -464,16 +498,16 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
         else:
             results["loads"] = None
         # 2. mesh
-        with stage_timer("mesh", 2, n_steps) as t:
-            mesh, mkey = _cached_mesh(case, cache, progress)
+        with _step("mesh", 2, n_steps) as t:
+            mesh, mkey, built = _cached_mesh(case, cache, progress)
             mesh.write(tmp / "mesh")
-        timings["mesh_s"] = t.seconds
+        timings["mesh_s"], timings["mesh_built"] = t.seconds, built
         results["mesh"] = {"key": mkey, **strip_timings(_mesh_info(mesh))}
         # 3. solves
         levels = []
         solutions: dict[float, dict[str, Any]] = {}
         solve_t: dict[str, float] = {}
-        with stage_timer(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
+        with _step(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
             for i, force in enumerate(prep.levels_N):
                 t0 = time.perf_counter()
                 folder, skey, hit = _cached_solution(case, mesh, force, cache, progress)
@@ -495,27 +529,29 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
         top_res = json.loads((tmp / levels[top]["dir"] / "results.json").read_text())
         results["layers"] = _layer_table(top_res)
         results["contact_pairs"] = strip_timings(top_res.get("contact_pairs", []))
-        flags = {str(f) for lv in levels for f in (lv["flags"] or [])}
+        flags = [dict(f, level=i) if isinstance(f, dict) else {"level": i, "reason": str(f)}
+                 for i, lv in enumerate(levels) for f in (lv["flags"] or [])]
         yield_Pa = case["material"]["yield_strength_Pa"]
         above = [i for i, lv in enumerate(levels) if (lv["max_von_mises_Pa"] or 0.0) > yield_Pa]
         if above:  # linear elasticity is not valid there: say so next to the numbers
-            flags.add(f"von Mises above yield strength ({yield_Pa:g} Pa) at load level(s) "
-                      + ", ".join(map(str, above)))
-        flags = sorted(flags)
+            flags.append({"where": "strand", "quantity": "max_von_mises_Pa", "levels": above,
+                          "yield_strength_Pa": yield_Pa,
+                          "reason": "von Mises above the yield strength: linear elasticity not valid there"})
         # 4. fatigue
         if prep.with_fatigue:
-            with stage_timer("fatigue", 4, n_steps) as t:
+            with _step("fatigue", 4, n_steps) as t:
                 rep = get_stage("assess")(case, prep.history, solutions, progress=progress)
                 rep.write(tmp / "fatigue")
             timings["fatigue_s"] = t.seconds
             results["fatigue"] = strip_timings(rep.data)
-            flags = sorted(set(flags) | {str(f) for f in rep.data.get("flags", [])})
+            flags += [dict(f, stage="fatigue") if isinstance(f, dict) else {"stage": "fatigue", "reason": str(f)}
+                      for f in rep.data.get("flags", []) or []]
         else:
             results["fatigue"] = None
-        results["flags"] = flags
+        results["flags"] = _unique_flags(flags)
         # 5. figures and report
         figures: list[str] = []
-        with stage_timer("renders and report", 5, n_steps) as t:
+        with _step("renders and report", 5, n_steps) as t:
             if prep.with_fatigue:
                 from .report import plot_history
                 figures.append(plot_history(prep.history, case["duty_cycle"]["rope"],
@@ -524,8 +560,11 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
                 from .render import render_solution
                 vtu = tmp / levels[top]["dir"] / "solution.vtu"
                 if vtu.is_file():
+                    hs = levels[top]["hot_spot"] or {}
                     figures += [p.relative_to(tmp).as_posix()
-                                for p in render_solution(vtu, tmp / "figures", info=_mesh_info(mesh))]
+                                for p in render_solution(vtu, tmp / "figures", info=_mesh_info(mesh),
+                                                         hot_spot_m=hs.get("location_m"),
+                                                         hot_value_Pa=levels[top]["max_von_mises_Pa"])]
             if prep.with_fatigue:
                 figures += sorted(p.relative_to(tmp).as_posix() for p in (tmp / "fatigue").glob("*.png"))
             results["figures"] = figures
@@ -538,6 +577,24 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
         timings["renders_s"] = t.seconds
         write_json(tmp / "timings.json", timings)
     return RunResult(out_dir=out_dir, results=results, timings=timings, figures=figures)
+
+
+def _unique_flags(flags: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Flags without duplicates, in a deterministic order."""
+    seen: dict[str, dict[str, Any]] = {}
+    for f in flags:
+        seen.setdefault(json.dumps(f, sort_keys=True, default=str), f)
+    return [seen[k] for k in sorted(seen)]
+
+
+def flag_text(flag: Any) -> str:
+    """One line for a flag (dict with where/quantity/reason, or a string)."""
+    if not isinstance(flag, dict):
+        return str(flag)
+    where = flag.get("where") or flag.get("wire") or flag.get("stage") or ""
+    lv = flag.get("level", flag.get("levels"))
+    lv = f" (level {lv})" if lv is not None else ""
+    return f"{where}{lv}: {flag.get('reason') or flag.get('quantity') or json.dumps(flag, sort_keys=True)}"
 
 
 def _mesh_info(mesh: Any) -> dict[str, Any]:

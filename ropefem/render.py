@@ -171,7 +171,7 @@ def _look(p: Any, center: np.ndarray, view_dir: np.ndarray, up: np.ndarray, para
 
 def _scalar_bar(title: str) -> dict[str, Any]:
     return {"title": title, "vertical": True, "position_x": 0.88, "position_y": 0.15,
-            "height": 0.7, "width": 0.06, "fmt": "%.0f", "color": "black"}
+            "height": 0.7, "width": 0.06, "fmt": "%.4g", "color": "black"}
 
 
 def _vm_mpa(grid: Any) -> tuple[Any, str]:
@@ -190,9 +190,19 @@ def _overview_camera(grid: Any, axis: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return center, view / np.linalg.norm(view), n2
 
 
+def _split(grid: Any, info: dict | None) -> tuple[Any, Any]:
+    """(wires only, sheave or None)."""
+    sheave = _sheave_cells(grid, info)
+    if sheave is None:
+        return grid, None
+    wires = np.setdiff1d(np.arange(grid.n_cells), sheave)
+    return grid.extract_cells(wires), grid.extract_cells(sheave)
+
+
 def render_von_mises(grid: Any, path: Path, info: dict | None = None, magnify: float | None = None) -> Path:
-    """Deformed body coloured by von Mises (MPa); displacement magnified so the largest is
-    5 % of the model's size unless ``magnify`` is given."""
+    """Deformed strand coloured by von Mises (MPa), the sheave (if any) in translucent grey;
+    displacement magnified so the largest is 5 % of the strand's size unless ``magnify`` is given."""
+    grid, sheave = _split(grid, info)
     g, assoc = _vm_mpa(grid)
     title = "von Mises stress"
     disp = _displacement(g)
@@ -202,6 +212,8 @@ def render_von_mises(grid: Any, path: Path, info: dict | None = None, magnify: f
         if umax > 0:
             factor = magnify if magnify is not None else 0.05 * g.length / umax
             g = g.warp_by_vector(disp, factor=factor)
+            if sheave is not None:
+                sheave = sheave.warp_by_vector(disp, factor=factor)
             title += f", displacement x{factor:.3g}"
     axis = local_axis(grid, np.asarray(grid.center), info)
     center, view, up = _overview_camera(g, axis)
@@ -209,15 +221,25 @@ def render_von_mises(grid: Any, path: Path, info: dict | None = None, magnify: f
     p = _plotter()
     p.add_mesh(surf, scalars="vm_MPa", preference=assoc, cmap=_CMAP, show_edges=False,
                scalar_bar_args=_scalar_bar("von Mises (MPa)"))
+    if sheave is not None:
+        p.add_mesh(_surface(sheave), color="lightgrey", opacity=0.3)
     p.add_text(title, position="upper_left", font_size=12, color="black")
     _look(p, center, view, up)
+    p.reset_camera(bounds=surf.bounds)
     return _save(p, path)
 
 
-def render_section(grid: Any, path: Path, info: dict | None = None) -> Path:
-    """Cut normal to the local strand axis through the hot spot, coloured by von Mises."""
+def render_section(grid: Any, path: Path, info: dict | None = None, hot_spot_m: Sequence[float] | None = None,
+                   hot_value_Pa: float | None = None) -> Path:
+    """Cut normal to the local strand axis through the wires' von Mises hot spot (the sheave,
+    if any, is cut too), coloured by von Mises.  ``hot_spot_m``: the FE stage's reported hot
+    spot (it excludes the end zones); default the largest nodal value of ``grid``'s wires."""
     g, assoc = _vm_mpa(grid)
-    where, value = hot_spot(grid)
+    if hot_spot_m is not None:
+        where = np.asarray(hot_spot_m, dtype=float)
+        value = float(hot_value_Pa) if hot_value_Pa is not None else float("nan")
+    else:
+        where, value = hot_spot(_split(grid, info)[0])
     axis = local_axis(grid, where, info)
     cut = g.slice(normal=tuple(axis), origin=tuple(where))
     n1, n2 = _frame(axis)
@@ -241,6 +263,7 @@ def render_section(grid: Any, path: Path, info: dict | None = None) -> Path:
 
 def render_layers(grid: Any, path: Path, info: dict | None = None) -> Path | None:
     """One panel per wire layer (core = layer 0), same von Mises colour scale."""
+    grid = _split(grid, info)[0]
     layer = _cell_ids(grid, "layer")
     if layer is None:
         return None
@@ -310,6 +333,10 @@ def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any
             g, on_groove = g.extract_cells(np.flatnonzero(keep)), True
     if contact is None and sheave is not None:
         g, on_groove = g.extract_cells(sheave), True
+    if contact is not None and assoc == "cell":  # candidate facets out of contact carry p = 0: drop them
+        active = np.flatnonzero(np.asarray(g.cell_data["p_MPa"]) > 0)
+        if len(active):
+            g = g.extract_cells(active)
     surf = _surface(g) if not isinstance(g, pv.PolyData) else g
     where = "sheave groove" if on_groove else "wire surfaces"
     axis = local_axis(grid, np.asarray(grid.center), info)
@@ -328,7 +355,9 @@ def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any
         center, view, up = _overview_camera(grid, axis)
     if on_groove and sheave is not None:
         p.add_mesh(_surface(grid.extract_cells(sheave)), color="lightgrey", opacity=0.35)
-    p.add_mesh(surf, scalars="p_MPa", preference=assoc, cmap="inferno",
+    elif contact is not None:  # wire-wire contact lines lie inside the strand: show it see-through
+        p.add_mesh(_surface(_split(grid, info)[0]), color="lightgrey", opacity=0.2)
+    p.add_mesh(surf, scalars="p_MPa", preference=assoc, cmap="plasma",
                scalar_bar_args=_scalar_bar("contact pressure (MPa)"))
     p.add_text(f"contact pressure on the {where}", position="upper_left", font_size=12, color="black")
     _look(p, center, view, up)
@@ -338,8 +367,12 @@ def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any
 
 
 def render_solution(vtu: str | Path, out_dir: str | Path, info: dict | None = None,
-                    views: Sequence[str] = ("von_mises", "section", "layers", "contact_pressure")) -> list[Path]:
-    """Render the standard views of ``vtu`` into ``out_dir``; returns the PNGs written."""
+                    views: Sequence[str] = ("von_mises", "section", "layers", "contact_pressure"),
+                    hot_spot_m: Sequence[float] | None = None, hot_value_Pa: float | None = None) -> list[Path]:
+    """Render the standard views of ``vtu`` into ``out_dir``; returns the PNGs written.
+
+    ``hot_spot_m`` / ``hot_value_Pa``: where the section is cut (default: the largest nodal
+    von Mises of the wires)."""
     setup_offscreen()
     import pyvista as pv
 
@@ -360,6 +393,9 @@ def render_solution(vtu: str | Path, out_dir: str | Path, info: dict | None = No
     for name in views:
         if name == "contact_pressure":
             path = render_contact(grid, out / f"{name}.png", info=info, contact=contact, sheave_pairs=sheave_pairs)
+        elif name == "section":
+            path = render_section(grid, out / f"{name}.png", info=info, hot_spot_m=hot_spot_m,
+                                  hot_value_Pa=hot_value_Pa)
         else:
             path = {"von_mises": render_von_mises, "section": render_section,
                     "layers": render_layers}[name](grid, out / f"{name}.png", info=info)

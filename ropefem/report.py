@@ -70,9 +70,20 @@ def summary_rows(results: dict[str, Any], yield_Pa: float | None = None) -> list
             loc = hs.get("location_m")
             where = f" at ({', '.join(f'{c * 1e3:.2f}' for c in loc)}) mm" if loc else ""
             rows.append(("hot spot", f"{hs['wire']} (layer {hs.get('layer')}){where}"))
-    rows += _fatigue_scalars(results.get("fatigue"))
-    rows.append(("flags", ", ".join(results.get("flags") or []) or "none"))
+    fat = results.get("fatigue") or {}
+    gov = fat.get("governing") if isinstance(fat.get("governing"), dict) else None
+    if gov and gov.get("wire") is not None:
+        rows.append(("governing wire (fatigue)", f"{gov['wire']} (layer {gov.get('layer')})"))
+    rows += _fatigue_scalars(fat)
+    flags = results.get("flags") or []
+    rows.append(("flags", f"{len(flags)} (see below)" if flags else "none"))
     return rows
+
+
+def flag_lines(results: dict[str, Any]) -> list[str]:
+    from .pipeline import flag_text
+
+    return [flag_text(f) for f in results.get("flags") or []]
 
 
 def _layer_rows(results: dict[str, Any]) -> list[list[str]]:
@@ -100,6 +111,11 @@ def summary_table(results: dict[str, Any], yield_Pa: float | None = None) -> str
     layers = _layer_rows(results)
     if layers:
         text += "\n\n" + _text_table(_LAYER_HEAD, layers)
+    lines = flag_lines(results)
+    if lines:
+        text += "\n\nflags:\n" + "\n".join(f"  - {ln}" for ln in lines[:20])
+        if len(lines) > 20:
+            text += f"\n  ... {len(lines) - 20} more in results.json"
     return text
 
 
@@ -130,6 +146,10 @@ def markdown_report(results: dict[str, Any], yield_Pa: float | None = None) -> s
             ["level", "axial force (kN)", "converged", "Newton its", "max von Mises (MPa)", "folder"],
             [[str(i), _fmt(lv["axial_force_N"], 1e3), _fmt(lv.get("converged")), _fmt(lv.get("newton_iterations")),
               _fmt(lv.get("max_von_mises_Pa"), 1e6), f"`{lv['dir']}`"] for i, lv in enumerate(levels)]), ""]
+    lines = flag_lines(results)
+    if lines:
+        parts += ["## Flags (results where the model's assumptions do not hold)", ""]
+        parts += [f"- {ln}" for ln in lines] + [""]
     figs = results.get("figures") or []
     if figs:
         parts += ["## Figures", ""]
@@ -154,6 +174,9 @@ def html_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
     layers = _layer_rows(results)
     if layers:
         body += ["<h2>Per layer (top load level)</h2>", table(_LAYER_HEAD, layers)]
+    lines = flag_lines(results)
+    if lines:
+        body.append("<h2>Flags</h2><ul>" + "".join(f"<li>{esc(ln)}</li>" for ln in lines) + "</ul>")
     for f in results.get("figures") or []:
         cap = _CAPTIONS.get(Path(f).name, Path(f).stem.replace("_", " "))
         body.append(f'<figure><img src="{esc(f)}" alt="{esc(cap)}" width="900">'

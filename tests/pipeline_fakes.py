@@ -7,7 +7,8 @@ Knobs (environment, so they reach dask worker processes):
 * ``ROPEFEM_FAKE_DIR``: folder where every solve appends a line to ``solves.log`` (counts work);
 * ``ROPEFEM_FAKE_SLEEP``: seconds each solve sleeps (to make a batch slow enough to kill);
 * a solve at exactly 13131 N kills its process the first time (marker file), then succeeds;
-  a solve at exactly 666 N always kills its process (a case that crashes every retry).
+  a solve at exactly 666 N always kills its process (a case that crashes every retry);
+* a solve at exactly 777 N raises (a diverging solver).
 """
 from __future__ import annotations
 
@@ -85,10 +86,17 @@ class FakeMesh:
 
 
 def build_mesh(case: dict, cache_dir: Path | None = None, progress: bool = True) -> FakeMesh:
-    log = os.environ.get("ROPEFEM_FAKE_DIR")
-    if log:
-        with open(Path(log) / "meshes.log", "a") as fh:
-            fh.write(f"{os.getpid()}\n")
+    """Caches like the geometry stage: ``<cache_dir>/meshes/<key>/``; a build is logged."""
+    from ropefem.cache import content_hash
+
+    folder = Path(cache_dir or ".") / "meshes" / content_hash("fake-mesh", {k: case[k] for k in ("strand", "placement", "mesh")})
+    if not (folder / "mesh.json").is_file():
+        log = os.environ.get("ROPEFEM_FAKE_DIR")
+        if log:
+            with open(Path(log) / "meshes.log", "a") as fh:
+                fh.write(f"{os.getpid()}\n")
+        time.sleep(0.3)   # long enough for a second worker to come asking for the same mesh
+        FakeMesh(case, cache_dir).write(folder)
     return FakeMesh(case, cache_dir)
 
 
@@ -136,6 +144,8 @@ def solve_case(case: dict, mesh: FakeMesh, axial_force_N: float | None = None, p
                 os._exit(3)
         if force == 666.0:
             os._exit(4)
+    if force == 777.0:
+        raise RuntimeError("fake solver diverged: residual 1.0 -> 10.0 -> 100.0")
     time.sleep(float(os.environ.get("ROPEFEM_FAKE_SLEEP", "0")))
     return FakeSolution(case, mesh, force)
 

@@ -1,8 +1,8 @@
 """`ropefem batch`: expansion, validation, dask vs serial, crash retries, kill-and-resume.
 
-The batch machinery runs with the stand-in stages of ``pipeline_fakes`` (each solve logs a
-line, so the tests can count work); ``test_real_batch_shares_one_mesh`` uses the real
-geometry + FE stages on the tiny P1 strand.
+The batch machinery runs with the stand-in stages of ``pipeline_fakes`` (each solve and each
+mesh build logs a line, so the tests can count work); the real stages are exercised by
+``tests/test_pipeline_run.py::test_real_stages_deterministic``.
 """
 from __future__ import annotations
 
@@ -92,6 +92,10 @@ def test_dask_equals_serial_and_crashes_are_retried_then_reported(fakes, tmp_pat
     assert [r["id"] for r in failed] == [b.ids[3]] and "died" in failed[0]["error"]
     starts = _starts(out)
     assert starts[b.ids[2]] == 2 and starts[b.ids[0]] == 1 and starts[b.ids[1]] == 1
+    # the four cases differ only in the load: one mesh, built once although two workers ran them
+    assert len((fakes / "meshes.log").read_text().splitlines()) == 1
+    built = [json.loads((out / "cases" / cid / "timings.json").read_text())["mesh_built"] for cid in b.ids[:3]]
+    assert sum(built) <= 1
     rows = (out / "summary.csv").read_text().splitlines()
     assert len(rows) == 5 and rows[4].split(",")[1] == "failed"
     assert (out / "plots" / "von_mises_vs_load_axial_force_N.png").is_file()
@@ -152,3 +156,9 @@ def test_kill_and_resume(fakes, tmp_path):
     for cid in b.ids:
         assert (ref / "cases" / cid / "results.json").read_bytes() == \
                (out / "cases" / cid / "results.json").read_bytes()
+
+
+@pytest.mark.parametrize("name", ["batch-dd.toml", "batch-loads.toml"])
+def test_shipped_batch_files_validate(name):
+    batch = load_batch(TESTS.parent / "cases" / name)
+    assert len(batch.cases) == 8 and len(set(batch.ids)) == 8

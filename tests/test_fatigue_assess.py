@@ -1,7 +1,5 @@
 """End to end on synthetic FE results: assess() against closed forms, yield flag, outputs, CLI."""
 import json
-import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -148,3 +146,54 @@ def test_cli_happy_path_with_stand_in_stages(tmp_path, monkeypatch):
     assert main(["fatigue", str(case_path), "--out", str(out), "--quiet"]) == 0
     data = json.loads((out / "fatigue.json").read_text())
     assert len(data["wires"]) == 7 and (out / "fe_levels.json").is_file()
+
+
+def test_history_of_several_duty_cycles_gives_the_same_life_per_duty_cycle():
+    # three identical duty cycles back to back, cycles_in_history = 3: damage per duty cycle unchanged
+    # (periodic loading: the closed rainflow count of H H H is three times that of H). Tolerance 1e-9.
+    one = _history()
+    t = np.r_[one.t_s, one.t_s[1:] + 60.0, one.t_s[1:] + 120.0]
+    drag = np.r_[one.drag_tension_N, one.drag_tension_N[1:], one.drag_tension_N[1:]]
+    three = LoadHistory(t_s=t, phase=np.array(["dig"] * t.size, dtype=object), drag_tension_N=drag,
+                        hoist_tension_N=drag)
+    case1 = _case()
+    case3 = validate(strand_case_spec(), {"name": "syn", "strand": STRAND, "duty_cycle": {"cycles_in_history": 3},
+                                          "placement": {"kind": "straight", "length_m": 0.1}})
+    fe = _linear_fe(case1)
+    d1 = assess(case1, one, {T: fe(T) for T in load_levels(case1, one)}, progress=False).data
+    d3 = assess(case3, three, {T: fe(T) for T in load_levels(case3, three)}, progress=False).data
+    for a, b in zip(d1["wires"], d3["wires"]):
+        assert b["life_duty_cycles"] == pytest.approx(a["life_duty_cycles"], rel=1e-9)
+        assert b["life_hours"] == pytest.approx(a["life_hours"], rel=1e-9)
+    assert d3["cycle_time_s"] == pytest.approx(60.0)
+
+
+def test_unconverged_fe_level_is_refused():
+    case, h = _case(), _history()
+    fe = _linear_fe(case)
+    sols = {T: fe(T) for T in load_levels(case, h)}
+    sols[max(sols)]["converged"] = False
+    with pytest.raises(ValueError, match="did not converge"):
+        assess(case, h, sols, progress=False)
+
+
+def test_fe_withheld_von_mises_and_sheave_body_are_handled():
+    # the FE stage returns max_von_mises_Pa = None where it exceeds yield, and lists the sheave body
+    case, h = _case(), _history()
+    fe = _linear_fe(case)
+
+    def fe2(T):
+        r = fe(T)
+        if T == max(levels):
+            r["wires"][2]["max_von_mises_Pa"] = None
+        r["wires"].append({"id": 7, "name": "sheave", "layer": -1, "axial_force_N": None,
+                           "max_von_mises_Pa": 1e8, "location_m": [0, 0, 0]})
+        r["flags"] = [{"where": "wire_1_2", "quantity": "max_von_mises_Pa", "reason": "above yield"}]
+        return r
+    levels = load_levels(case, h)
+    data = assess(case, h, {T: fe2(T) for T in levels}, progress=False).data
+    assert len(data["wires"]) == 7
+    w2 = data["wires"][2]
+    assert w2["life_duty_cycles"] is None and w2["life_status"].startswith("not reported")
+    assert "withheld" in w2["flags"][0] and any("reason=above yield" in f for f in data["flags"])
+    assert data["wires"][1]["life_duty_cycles"] is not None

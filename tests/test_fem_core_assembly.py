@@ -74,3 +74,14 @@ def test_mass_and_gravity_total():
     f = body_force_vector(b, 7850.0)
     assert f[2::3].sum() == pytest.approx(-9.81 * 7850.0 * 2e-6, rel=1e-12)
     assert abs(f[0::3]).sum() == 0.0
+
+
+@pytest.mark.parametrize("elem", [ElementTetP1(), ElementTetP2()], ids=["P1", "P2"])
+def test_node_coordinates_match_skfem_doflocs(elem):
+    from ropefem.fem.assembly import node_coordinates
+
+    m = _mesh()
+    b = Basis(m, ElementVector(elem))
+    assert np.allclose(node_coordinates(b), b.doflocs[:, ::3], rtol=0, atol=1e-15)
+    b2 = Basis(m, ElementVector(elem), intorder=1, disable_doflocs=True)
+    assert np.allclose(rigid_body_modes(b2), rigid_body_modes(b.doflocs[:, ::3]), rtol=0, atol=1e-12)

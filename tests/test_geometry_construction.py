@@ -129,13 +129,14 @@ def test_bent_strand_clearance_matches_brute_force_and_shrinks():
     bent = sampled_layer_clearances(cons, cl)
     for c, L in zip(bent, cons.layers):
         assert c["clearance_m"] < L.clearance_m  # the inside of the bend closes the gap
-    # brute force for the outer layer: all neighbour pairs, dense samples
-    wires = [w for w in cons.wires if w.layer == 3]
-    res = [_brute_min_distance(cl, wires[i], wires[(i + 1) % 18], n=4001) for i in range(18)]
-    brute = min(d for d, _ in res) - 2.12e-3
-    h = max(sp for _, sp in res)
-    assert bent[2]["clearance_m"] <= brute + 1e-12
-    assert brute - bent[2]["clearance_m"] < (h / 2) ** 2 / 2e-3 * 2 + 1e-10  # second-order sampling error
+    # brute force for every layer: all neighbour pairs, dense samples
+    for L, c in zip(cons.layers, bent):
+        wires = [w for w in cons.wires if w.layer == L.number]
+        res = [_brute_min_distance(cl, wires[i], wires[(i + 1) % L.n_wires], n=4001) for i in range(L.n_wires)]
+        brute = min(d for d, _ in res) - 2.12e-3
+        h = max(sp for _, sp in res)
+        assert c["clearance_m"] <= brute + 1e-12
+        assert brute - c["clearance_m"] < (h / 2) ** 2 / 2e-3 * 2 + 1e-10  # second-order sampling error
 
 
 @pytest.mark.parametrize("edit, path", [

@@ -108,6 +108,29 @@ def test_straight_mesh_volumes(straight):
     assert sm.info["min_clearance_m"] == pytest.approx(4.31e-5, abs=5e-7)  # exact check, tests/test_geometry_construction
 
 
+def test_quadratic_geometry_mesh(straight):
+    """Curved mid-edge nodes: same tets and groups, mid-nodes on the tube, volumes within 0.5 %."""
+    case, sm = straight
+    m1, m2 = sm.load_skfem(), sm.load_skfem(order=2)
+    assert type(m2).__name__ == "MeshTet2" and m2.t.shape == m1.t.shape
+    assert set(m2.subdomains) == set(m1.subdomains) and set(m2.boundaries) == set(m1.boundaries)
+    cons = Construction.from_strand(case["strand"])
+    w = cons.wires[3]
+    e = np.unique(m1.f2e[:, m1.boundaries[f"{w.name}_lateral"]])
+    P = m2.doflocs[:, m1.nvertices + e].T
+    off = np.linspace(-1.5, 1.5, 601) * w.radius_m
+    S = P[:, 2:3] + off[None, :]
+    phi = w.phase_rad + w.sign * 2 * math.pi * S / w.lay_length_m
+    C = np.stack([w.helix_radius_m * np.cos(phi), w.helix_radius_m * np.sin(phi), S], axis=2)
+    d = np.linalg.norm(C - P[:, None, :], axis=2).min(axis=1)
+    assert np.abs(d - w.radius_m).max() < 1e-5 * w.radius_m
+    # at 3 elements per diameter the linear mesh misses ~5 %; the curved one is within 0.5 %
+    assert sm.info["max_volume_rel_error"] > 0.02
+    assert sm.info["quadratic_geometry"]["max_volume_rel_error"] < 5e-3
+    assert sm.info["quadratic_geometry"]["n_inverted"] == 0
+    assert sm.info["min_interlayer_clearance_m"] == pytest.approx(0.0, abs=1e-12)  # layer rests on the core
+
+
 def test_fine_mesh_volume_within_half_a_percent(tmp):
     """The issue's 0.5 % volume check, at 10 elements per wire diameter (short strand)."""
     case = _case(tmp, "f", 'kind = "straight"\nlength_m = 0.003', "elements_per_diameter = 10")
@@ -138,6 +161,8 @@ def test_sheave_mesh_groups_and_no_penetration(sheave):
     assert d.max() <= pl["groove_radius_m"] * (1 + 1e-9)
     for w in sm.info["wires"]:
         assert abs(w["cad_volume_rel_error"]) < 1e-4  # bent tube: pi R^2 x arc length
+        assert abs(w["volume_p2_rel_error"]) < 5e-3
+    assert abs(sm.info["min_interlayer_clearance_m"]) < 1e-9
     # ends: unit axes, pointing away from each other along the end tangents
     e0, e1 = sm.info["ends"]["end0"], sm.info["ends"]["end1"]
     assert np.linalg.norm(e0["axis"]) == pytest.approx(1.0)
@@ -161,7 +186,7 @@ def test_cli_writes_files_and_rejects_bad_case(straight, tmp, capsys):
     case, sm = straight
     out = tmp / "out"
     assert cli_main(["mesh", case["_path"], "--out", str(out), "--cache", str(tmp / "cache"), "--quiet"]) == 0
-    for f in ("mesh.msh", "mesh.vtu", "mesh.json"):
+    for f in ("mesh.msh", "mesh.vtu", "mesh.json", "mesh_p2.npz"):
         assert (out / f).is_file()
     v = meshio.read(out / "mesh.vtu")
     wid = v.cell_data["wire_id"][0]
@@ -174,3 +199,14 @@ def test_cli_writes_files_and_rejects_bad_case(straight, tmp, capsys):
     assert cli_main(["mesh", str(bad), "--out", str(out2), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert not out2.exists() and "strand.layers[0]" in err and len(err.splitlines()) == 1
+
+
+def test_same_case_gives_identical_files(straight, tmp):
+    """General.NumThreads = 1: two builds of one case give byte-identical mesh files."""
+    import hashlib
+
+    case, sm = straight
+    again = build_mesh(case, cache_dir=tmp / "cache-2", progress=False)
+    for name in ("mesh.msh", "mesh.vtu", "mesh_p2.npz"):
+        a, b = (hashlib.sha256((p.msh_path.parent / name).read_bytes()).hexdigest() for p in (sm, again))
+        assert a == b, name

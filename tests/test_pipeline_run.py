@@ -7,6 +7,7 @@ real geometry + FE stages on a tiny P1 strand.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -120,6 +121,39 @@ def test_real_stages_deterministic(tmp_path, monkeypatch):
         assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--no-render"]) == 0
         outs.append((out / "results.json").read_bytes())
         lv = json.loads(outs[-1])["levels"][0]
-        # equilibrium (independent check): the end reaction balances the applied 1000 N (1 %)
+        # equilibrium: the end reaction balances the applied 1000 N (1 %)
         assert abs(abs(lv["reaction_force_N"]) - 1000.0) <= 10.0
+        # axial stiffness of a simple strand with fixed ends, thin-rod estimate
+        # F / eps = E (A_core + sum A_i cos^3 alpha_i) (Hruska 1951; Costello 1997, Theory of Wire
+        # Rope, ch. 3, small-lay-angle limit); 15 % covers the coarse P1 mesh of this test case
+        strand = case["strand"]
+        layer = strand["layers"][0]
+        r_helix = (strand["core_diameter_m"] + layer["wire_diameter_m"]) / 2 + layer["radial_gap_m"]
+        cos_a = math.cos(math.atan(2 * math.pi * r_helix / layer["lay_length_m"]))
+        area = math.pi / 4 * (strand["core_diameter_m"] ** 2 + layer["n_wires"] * layer["wire_diameter_m"] ** 2 * cos_a ** 3)
+        eps_ref = 1000.0 / (case["material"]["youngs_modulus_Pa"] * area)
+        assert lv["axial_strain"] == pytest.approx(eps_ref, rel=0.15)
     assert outs[0] == outs[1]
+
+
+def test_set_overrides_are_validated(fakes, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--set", "bogus.key=1"]) == 2
+    assert capsys.readouterr().err.startswith("error: --set bogus.key: unknown case key")
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet",
+                 "--set", "load.axial_force_N=-5"]) == 2
+    assert capsys.readouterr().err.startswith("error: load.axial_force_N: out of range")
+    assert not out.exists()
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--no-render",
+                 "--set", "load.axial_force_N=2500.0"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["levels"][0]["axial_force_N"] == 2500.0
+
+
+def test_failing_stage_is_one_line_and_leaves_nothing(fakes, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--set", "load.axial_force_N=777.0"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and "\n" not in err
+    assert err.startswith("ropefem run: FE solve at 1 load level(s) failed: RuntimeError: fake solver diverged")
+    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))

@@ -40,8 +40,22 @@ def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
                         "no load history given:")
     from ropefem.case import load_machine_case
     machine = load_machine_case(base / dc["machine_case"])
-    from dynamics import simulate
-    return simulate(machine, progress=show)
+    return _simulate()(machine, progress=show)
+
+
+def _simulate() -> Any:
+    """``dynamics.simulate`` (INTERFACES.md) - the function, even while a submodule shares its name."""
+    import importlib
+    import types
+
+    fn = getattr(importlib.import_module("dynamics"), "simulate", None)
+    if fn is None:
+        fn = importlib.import_module("dynamics.simulate")
+    if isinstance(fn, types.ModuleType):
+        fn = getattr(fn, "simulate", None)
+    if not callable(fn):
+        raise RuntimeError("dynamics.simulate(machine_case, progress) is not available in this build")
+    return fn
 
 
 def run(args: argparse.Namespace) -> int:

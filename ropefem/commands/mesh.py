@@ -26,11 +26,13 @@ def run(args: argparse.Namespace) -> int:
     mesh.write(out)
     i = mesh.info
     vol = i["max_volume_rel_error"] * 100
+    vol2 = i["quadratic_geometry"]["max_volume_rel_error"] * 100
     cad = i["max_cad_volume_rel_error"] * 100
+    gap = "n/a" if i["min_clearance_m"] is None else f"{i['min_clearance_m'] * 1e6:.2f} um"
     print(f"{i['case']}: {i['n_wires']} wires{' + sheave' if 'sheave' in i else ''}, "
           f"{i['n_elements']} tets, {i['n_nodes']} nodes, SICN min {i['quality']['min_sicn']:.3f} "
           f"mean {i['quality']['mean_sicn']:.3f}")
-    print(f"  min in-layer clearance {i['min_clearance_m'] * 1e6:.2f} um; wire volume error: mesh "
-          f"{vol:.2f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s")
+    print(f"  min in-layer clearance {gap}; largest wire volume error: linear mesh {vol:.2f} %, "
+          f"curved (order=2) mesh {vol2:.3f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s")
     print(f"  wrote {out / 'mesh.msh'}, {out / 'mesh.vtu'}, {out / 'mesh.json'}")
     return 0

@@ -2,11 +2,13 @@
 
 Validates everything first (case file, machine case, load similitude): on invalid input it
 prints one line and exits with 2, leaving no output folder.  A stage missing from this build
-stops the run with exit code 3 and a message naming it.
+stops the run with exit code 3 and a message naming it; a stage that fails while running
+(e.g. a diverging solve) gives exit code 1, one line naming the stage, and no output folder.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -17,19 +19,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines (also ROPEFEM_QUIET=1)")
     p.add_argument("--cache", default=None, help="artifact cache folder (default $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--no-render", action="store_true", help="skip the PNG renders")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case key, e.g. --set fatigue.n_load_levels=3 --set solver.order=1 (repeatable)")
     p.add_argument("--stages", choices=("full", "solve"), default="full",
                    help="full pipeline (default) or mesh + one solve at load.axial_force_N")
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..case import load_case
+    from ..batch import load_case_with
     from ..progress import quiet, set_quiet
     from .. import pipeline
     from ..report import summary_table
 
     if args.quiet:
         set_quiet(True)
-    case = load_case(args.case)
+    case = load_case_with(args.case, args.set)
     out = Path(args.out) if args.out else Path("results") / case["name"]
     try:
         prep = pipeline.prepare(case, args.stages, args.cache, progress=not quiet())
@@ -38,6 +42,11 @@ def run(args: argparse.Namespace) -> int:
     except pipeline.StageUnavailable as exc:
         print(f"ropefem run: {exc}", file=sys.stderr)
         return 3
+    except pipeline.StageFailed as exc:
+        if os.environ.get("ROPEFEM_DEBUG", "") not in ("", "0"):
+            raise
+        print(f"ropefem run: {exc} (no output written; ROPEFEM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     print(summary_table(res.results, yield_Pa=case["material"]["yield_strength_Pa"]))
     print(f"\nreport: {out / 'report.md'} (and report.html); results: {out / 'results.json'}")
     return 0

@@ -45,7 +45,9 @@ def wire_assessment(stress_Pa: np.ndarray, d_m: float, case: dict[str, Any], blo
     fat, mat = case["fatigue"], case["material"]
     uts = mat["tensile_strength_Pa"]
     curve = get_sn_curve(fat["sn_curve"], uts)
-    cyc: Cycles = count_cycles(stress_Pa, fat["residue"])
+    k = case["duty_cycle"]["cycles_in_history"]
+    cyc = count_cycles(stress_Pa, fat["residue"])
+    cyc = Cycles(cyc.range, cyc.mean, cyc.count / k)           # counts per duty cycle
     args = (cyc.amplitude, cyc.mean, cyc.count, uts)
     D = miner_damage(curve, *args, mean_stress=fat["mean_stress"], knockdown=fat["knockdown_factor"])
     life = 1.0 / D if D > 0 else math.inf
@@ -78,6 +80,18 @@ def wire_assessment(stress_Pa: np.ndarray, d_m: float, case: dict[str, Any], blo
     }
 
 
+_WIRE_KEYS = ("cycles_counted", "largest_cycle", "miner_damage_per_duty_cycle", "life_duty_cycles", "life_status",
+              "safety_factor", "K_I_at_a0_Pa_sqrt_m", "delta_K_at_a0_Pa_sqrt_m", "critical_crack_depth_m",
+              "critical_depth_within_fit", "paris_life_duty_cycles")
+
+
+def _flag_text(f: Any) -> str:
+    """FE flags may be strings or dicts (where / quantity / reason)."""
+    if isinstance(f, dict):
+        return "; ".join(f"{k}={f[k]}" for k in ("where", "quantity", "reason") if k in f) or str(f)
+    return str(f)
+
+
 class FatigueReport:
     """fatigue.json content plus what the plots need."""
 
@@ -94,7 +108,7 @@ class FatigueReport:
 
 def _history_cycle_time(case: dict[str, Any], history: Any) -> float:
     ct = case["duty_cycle"]["cycle_time_s"]
-    return float(ct) if ct is not None else float(history.duration_s)
+    return float(ct) if ct is not None else float(history.duration_s) / case["duty_cycle"]["cycles_in_history"]
 
 
 def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping[str, Any]],
@@ -109,6 +123,10 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
     rope = case["duty_cycle"]["rope"]
     sim = similitude(case)
     T = model_tension_history(case, history)          # stops on break / nominal yield
+    bad = [float(k) for k, sol in solutions.items() if sol.get("converged", True) is False]
+    if bad:
+        raise ValueError(f"FE did not converge at model tension(s) {bad} N: no fatigue assessment from "
+                         "unconverged stresses")
     transfer = StressTransfer.from_solutions(solutions)
     if T.max() > transfer.tensions_N[-1] * (1 + 1e-6):
         raise CaseError("solutions", f"top level {transfer.tensions_N[-1]:.6g} N",
@@ -121,7 +139,7 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
 
     # max principal is required only when it is the fatigue stress; von Mises (yield check) always
     sp = transfer("max_principal_Pa", T) if (fat["stress_measure"] == "max_principal"
-                                              or transfer.has("max_principal_Pa")) else None
+                                              or transfer.finite_wires("max_principal_Pa").any()) else None
     vm = transfer("max_von_mises_Pa", T)
     nominal = transfer("axial_force_N", T) / area_w
     stress = sp if fat["stress_measure"] == "max_principal" else nominal
@@ -130,26 +148,46 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
     fy = mat["yield_strength_Pa"]
     curve = get_sn_curve(fat["sn_curve"], mat["tensile_strength_Pa"])
 
+    top = [w for w in solutions[max(solutions, key=float)]["wires"]          # hot-spot locations, top level
+           if not str(w.get("name", "wire")).startswith("sheave")]
     wires_out: list[dict[str, Any]] = []
-    plot_cycles: list[Cycles] = []
-    flags: list[str] = [f"FE at {k} N: {f}" for k, sol in sorted(solutions.items(), key=lambda kv: float(kv[0]))
+    plot_cycles: list[Cycles | None] = []
+    flags: list[str] = [f"FE at {k} N: {_flag_text(f)}"
+                        for k, sol in sorted(solutions.items(), key=lambda kv: float(kv[0]))
                         for f in sol.get("flags", [])]
     for w in (_bar(range(nw), desc="fatigue: wires", unit="wire") if progress else range(nw)):
         info = transfer.wires[w]
-        res = wire_assessment(stress[:, w], float(d[w]), case, target)
-        nom = wire_assessment(nominal[:, w], float(d[w]), case, target)
-        plot_cycles.append(res.pop("_cycles"))
-        nom.pop("_cycles")
         wflags = []
-        vm_max = float(vm[:, w].max())
-        above = vm_max > fy if fat["stress_measure"] == "max_principal" else float(nominal[:, w].max()) > fy
-        if above:
+        vm_missing = transfer.levels_missing("max_von_mises_Pa", w)
+        vm_max = float(np.nanmax(vm[:, w])) if np.isfinite(vm[:, w]).any() else math.nan
+        if vm_missing:        # the FE withholds von Mises above yield: treat as above yield
+            above = True
+            wflags.append(f"FE reports the hot-spot von Mises above yield at {vm_missing} N (value withheld): "
+                          "life, safety factor and fracture results not reported")
+        elif fat["stress_measure"] == "max_principal":
+            above = vm_max > fy
+        else:
+            above = bool(np.nanmax(nominal[:, w]) > fy)
+        if above and not vm_missing:
             wflags.append(f"linear-elastic hot-spot von Mises {vm_max:.4g} Pa above yield {fy:.4g} Pa: "
                           "life, safety factor and fracture results not reported")
-            for key in ("miner_damage_per_duty_cycle", "life_duty_cycles", "safety_factor", "K_I_at_a0_Pa_sqrt_m",
-                        "delta_K_at_a0_Pa_sqrt_m", "critical_crack_depth_m", "paris_life_duty_cycles"):
-                res[key] = None
-            res["life_status"] = "not reported: elastic stress above yield"
+        missing_stress = not np.all(np.isfinite(stress[:, w]))
+        if missing_stress and not above:
+            wflags.append(f"FE gives no {fat['stress_measure']} stress for this wire: not assessed")
+        if above or missing_stress:
+            res = {k: None for k in _WIRE_KEYS}
+            res["life_status"] = ("not reported: elastic stress above yield" if above
+                                  else "not reported: no FE stress")
+            plot_cycles.append(None)
+        else:
+            res = wire_assessment(stress[:, w], float(d[w]), case, target)
+            plot_cycles.append(res.pop("_cycles"))
+        if np.all(np.isfinite(nominal[:, w])):
+            nom = wire_assessment(nominal[:, w], float(d[w]), case, target)
+            nom.pop("_cycles")
+        else:
+            nom = {k: None for k in _WIRE_KEYS}
+            nom["life_status"] = "not reported: no FE axial force"
         if not above and vm_max > fy:
             wflags.append(f"hot-spot von Mises {vm_max:.4g} Pa above yield (local plasticity); the life above is "
                           "from the nominal wire stress")
@@ -158,12 +196,14 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
         life = res["life_duty_cycles"]
         entry = {
             "id": info["id"], "name": info["name"], "layer": info["layer"], "diameter_m": float(d[w]),
-            "hot_spot": {"max_principal_max_Pa": None if sp is None else float(sp[:, w].max()),
-                         "max_principal_min_Pa": None if sp is None else float(sp[:, w].min()),
-                         "von_mises_max_Pa": vm_max, "nominal_axial_max_Pa": float(nominal[:, w].max()),
-                         "nominal_axial_min_Pa": float(nominal[:, w].min())},
+            "hot_spot": {"max_principal_max_Pa": None if sp is None else _num(np.max(sp[:, w])),
+                         "max_principal_min_Pa": None if sp is None else _num(np.min(sp[:, w])),
+                         "location_m_at_top_level": top[w].get("location_m"),
+                         "von_mises_max_Pa": _num(vm_max), "nominal_axial_max_Pa": _num(np.max(nominal[:, w])),
+                         "nominal_axial_min_Pa": _num(np.min(nominal[:, w]))},
             **{k: (_num(v) if isinstance(v, float) else v) for k, v in res.items()},
             "life_hours": _num(life * cycle_time / 3600.0) if life is not None else None,
+            "life_status": res["life_status"],
             "nominal_stress_basis": {k: _num(nom[k]) for k in ("miner_damage_per_duty_cycle", "life_duty_cycles",
                                                                "safety_factor")},
             "flags": wflags,
@@ -175,7 +215,7 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
     layers_out = []
     for layer in sorted({w["layer"] for w in wires_out}):
         ws = [w for w in wires_out if w["layer"] == layer]
-        rep = [w for w in ws if w["life_status"] != "not reported: elastic stress above yield"]
+        rep = [w for w in ws if not w["life_status"].startswith("not reported")]
         lives = [(w["life_duty_cycles"] if w["life_duty_cycles"] is not None else math.inf) for w in rep]
         sfs = [(w["safety_factor"] if w["safety_factor"] is not None else math.inf) for w in rep]
         gov = rep[int(np.argmin(lives))] if rep else None
@@ -187,7 +227,7 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
             "governing_wire": gov["name"] if gov else None,
         })
 
-    reported = [w for w in wires_out if w["life_status"] != "not reported: elastic stress above yield"]
+    reported = [w for w in wires_out if not w["life_status"].startswith("not reported")]
     gov_life = min(((w["life_duty_cycles"] if w["life_duty_cycles"] is not None else math.inf), w["name"])
                    for w in reported) if reported else (None, None)
     governing = None
@@ -199,12 +239,13 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
                                                    for w in reported)),
                      "wires_not_reported": len(wires_out) - len(reported)}
     else:
-        flags.append("no wire life reported: every wire's elastic hot-spot stress exceeds yield")
+        flags.append("no wire life reported (elastic hot-spot stress above yield or no FE stress in every wire)")
 
     # rope-level T-N cross-check on the machine rope tension
     t_rope = np.clip(np.asarray(history.tension(rope), dtype=float), 0.0, None)
     tn = get_tn_curve(fat["tn_curve"])
     rc = count_cycles(t_rope, fat["residue"])
+    rc = Cycles(rc.range, rc.mean, rc.count / case["duty_cycle"]["cycles_in_history"])
     if tn.basis == "mbf":
         R = rc.range / sim.rope_mbf_N
         ts = np.asarray(history.t_s, dtype=float)
@@ -266,7 +307,7 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
         "min_safety_factor": governing["min_safety_factor"] if governing else None,
         "min_paris_life_duty_cycles": _num(min(paris)) if paris else None,
         "rope_level_tn_life_duty_cycles": rope_level["life_duty_cycles"],
-        "wires_not_reported_above_yield": len(wires_out) - len(reported),
+        "wires_not_reported": len(wires_out) - len(reported),
     }.items() if v is not None}
     plot = {"t_s": np.asarray(history.t_s, dtype=float), "T_model": T, "t_rope": t_rope, "rope_cycles": rc,
             "cycles": plot_cycles, "curve": curve, "fat": fat, "uts": mat["tensile_strength_Pa"]}
@@ -321,7 +362,7 @@ def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
     target = data["target_duty_cycles"]
     worst = None
     for w, cyc in zip(data["wires"], p["cycles"]):
-        if cyc.range.size == 0:
+        if cyc is None or cyc.range.size == 0:
             continue
         s = 2 * cyc.amplitude if curve.quantity == "range" else equivalent_amplitude(
             cyc.amplitude, cyc.mean, p["uts"], fat["mean_stress"])

@@ -20,7 +20,6 @@ Both fits are used for a/d <= 0.6 (``A_OVER_D_MAX``; beyond it they are extrapol
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 

@@ -13,7 +13,7 @@ endurance limit it can jump, so a root bracket, not a derivative, is used).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np

@@ -84,8 +84,10 @@ DUTY_CYCLE = Section({
     "machine_case": Str(default="", doc="machine (dynamics) case file, relative to this case"),
     "loads_csv": Str(default="", doc="or: a loads.csv load history (dynamics output), relative to this case"),
     "rope": Str(default="drag", choices=("drag", "hoist"), doc="which rope's tension history to use"),
+    "cycles_in_history": Int(default=1, ge=1, le=100000,
+                             doc="duty cycles the load history holds back to back (damage is per duty cycle)"),
     "cycle_time_s": Num("s", default=None, gt=0.0, le=86400.0,
-                        doc="duration of one duty cycle; default: the history's duration"),
+                        doc="duration of one duty cycle; default: history duration / cycles_in_history"),
 }, default={}, doc="the duty cycle that loads the rope")
 
 

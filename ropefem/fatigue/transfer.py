@@ -72,16 +72,22 @@ class StressTransfer:
         if len(solutions) < 2:
             raise ValueError("the load-to-stress transfer needs FE results at >= 2 tensions")
         keys = sorted(solutions, key=float)
-        ref = solutions[keys[0]]["wires"]
+
+        def strand_wires(key: float) -> list[Mapping[str, Any]]:
+            # results["wires"] lists every body; a sheave (group name 'sheave') is not a wire
+            return [w for w in solutions[key]["wires"] if not str(w.get("name", "wire")).startswith("sheave")]
+
+        ref = strand_wires(keys[0])
         wires = [{"id": w.get("id", i), "name": w.get("name", f"wire_{i}"), "layer": w.get("layer", 0)}
                  for i, w in enumerate(ref)]
         table = {m: np.zeros((len(keys), len(wires))) for m in MEASURES}
         for k, key in enumerate(keys):
-            ws = solutions[key]["wires"]
+            ws = strand_wires(key)
             if [w.get("name") for w in ws] != [w.get("name") for w in ref]:
                 raise ValueError(f"FE results at {key} N list different wires than at {keys[0]} N")
             for m in MEASURES:
-                table[m][k] = [float(w.get(m, np.nan)) for w in ws]
+                # None = withheld by the FE (e.g. von Mises above yield): NaN, handled per wire
+                table[m][k] = [np.nan if w.get(m) is None else float(w[m]) for w in ws]
         t = np.asarray([float(k) for k in keys])
         anchored = t[0] > 0
         return cls(tensions_N=t, wires=wires, table=table, anchored_zero=bool(anchored))
@@ -89,6 +95,14 @@ class StressTransfer:
     def has(self, measure: str) -> bool:
         """Whether every FE result carries a finite ``measure`` for every wire."""
         return bool(np.all(np.isfinite(self.table[measure])))
+
+    def finite_wires(self, measure: str) -> np.ndarray:
+        """Mask of wires with a finite ``measure`` at every level."""
+        return np.all(np.isfinite(self.table[measure]), axis=0)
+
+    def levels_missing(self, measure: str, wire: int) -> list[float]:
+        """Levels (N) at which the FE gave no finite ``measure`` for ``wire``."""
+        return [float(t) for t, v in zip(self.tensions_N, self.table[measure][:, wire]) if not np.isfinite(v)]
 
     def _nodes(self, measure: str) -> tuple[np.ndarray, np.ndarray]:
         t, v = self.tensions_N, self.table[measure]
@@ -103,7 +117,10 @@ class StressTransfer:
         tension_N = np.asarray(tension_N, dtype=float)
         if np.any(tension_N > t[-1] * (1 + 1e-9)) or np.any(tension_N < t[0] - 1e-9 * t[-1]):
             raise ValueError(f"tension outside the solved range [{t[0]:g}, {t[-1]:g}] N: no extrapolation")
-        if np.any(~np.isfinite(v)):
-            raise ValueError(f"FE results lack finite '{measure}' for some wires (required per wire in "
-                             "FieldSolution.results['wires'], INTERFACES.md)")
-        return PchipInterpolator(t, v, axis=0)(np.clip(tension_N, t[0], t[-1]))
+        ok = np.all(np.isfinite(v), axis=0)
+        if not ok.any():
+            raise ValueError(f"FE results lack '{measure}' (required per wire in FieldSolution.results['wires'], "
+                             "INTERFACES.md)")
+        out = np.full((tension_N.size, v.shape[1]), np.nan)     # NaN for wires the FE gave no value
+        out[:, ok] = PchipInterpolator(t, v[:, ok], axis=0)(np.clip(tension_N, t[0], t[-1]))
+        return out

@@ -29,10 +29,10 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["ElasticityPattern", "elasticity_matrix", "lame", "element_gradients", "mass_matrix",
-           "body_force_vector", "scalar_dofs"]
+           "body_force_vector", "scalar_dofs", "node_coordinates"]
 
 #: elements per kernel chunk (~1.2 kB of temporaries per P2 element)
-DEFAULT_CHUNK = 100000
+DEFAULT_CHUNK = 200000
 
 
 def lame(E: Any, nu: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -64,6 +64,20 @@ def scalar_dofs(basis) -> np.ndarray:
     if not (np.array_equal(ed[1::3], t + 1) and np.array_equal(ed[2::3], t + 2) and not np.any(t % 3)):
         raise ValueError("basis DOFs are not interleaved per node (expected skfem ElementVector ordering)")
     return (t // 3).astype(np.int64)
+
+
+def node_coordinates(basis) -> np.ndarray:
+    """Coordinates (3, N/3) of the scalar DOFs ("nodes") of a P1/P2 vector basis: vertices, and
+    edge midpoints for P2 (m). Works with ``Basis(..., disable_doflocs=True)``."""
+    mesh = basis.mesh
+    X = np.empty((3, basis.N // 3))
+    X[:, np.asarray(basis.nodal_dofs)[0] // 3] = mesh.p
+    ed = np.asarray(basis.edge_dofs)
+    if ed.size:
+        X[:, ed[0] // 3] = 0.5 * (mesh.p[:, mesh.edges[0]] + mesh.p[:, mesh.edges[1]])
+    if np.asarray(basis.facet_dofs).size or np.asarray(basis.interior_dofs).size:
+        raise ValueError("node_coordinates supports P1/P2 (vertex and edge DOFs) only")
+    return X
 
 
 def _ref_grads(scalar_elem, intorder: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -104,6 +118,27 @@ def element_gradients(mesh, elems: np.ndarray, dphi_ref: np.ndarray) -> np.ndarr
     return np.einsum("qak,ekj->eqaj", dphi_ref, invJ, optimize=True)
 
 
+def _lookup(indptr: np.ndarray, indices: np.ndarray, ns: int, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Index of the entries (r, c) in a canonical CSR pattern (sorted columns, all present).
+
+    Uses scipy's C++ per-row binary search (``csr_sample_values``, 2.6x faster than a global
+    ``np.searchsorted`` on row*n+col keys here); falls back to the latter if that private
+    routine is not available."""
+    try:
+        from scipy.sparse import _sparsetools
+
+        data = np.arange(indices.shape[0], dtype=np.float64)  # exact for < 2^53 entries
+        out = np.empty(r.size, dtype=np.float64)
+        it = indices.dtype
+        _sparsetools.csr_sample_values(ns, ns, indptr, indices, data, r.size, np.ascontiguousarray(r, dtype=it).ravel(),
+                                       np.ascontiguousarray(c, dtype=it).ravel(), out)
+        return out.astype(np.intp).reshape(r.shape)
+    except (ImportError, AttributeError, TypeError, ValueError):
+        rows = np.repeat(np.arange(ns, dtype=np.int64), np.diff(indptr))
+        keys = rows * ns + indices
+        return np.searchsorted(keys, r.astype(np.int64) * ns + c)
+
+
 @dataclass
 class ElasticityPattern:
     """Sparsity pattern of a 3-D vector P1/P2 operator and the element -> pattern positions.
@@ -133,41 +168,39 @@ class ElasticityPattern:
 
     @classmethod
     def from_basis(cls, basis) -> "ElasticityPattern":
-        T = scalar_dofs(basis)  # (nb, ne)
+        T = scalar_dofs(basis).astype(np.int32)  # (nb, ne)
         nb, ne = T.shape
         ns = basis.N // 3
         # node-node graph E E^T, E = node x element incidence: scipy's sparse product (C++)
         # instead of a COO of all element pairs + duplicate summation
-        inc = sp.csr_matrix((np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne), nb))),
+        inc = sp.csr_matrix((np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne, dtype=np.int32), nb))),
                             shape=(ns, ne))
         G = (inc @ inc.T).tocsr()
         del inc
         G.sort_indices()
-        indptr = G.indptr.astype(np.intp)
-        indices = G.indices.astype(np.intp)
-        nnzb = indices.shape[0]
-        rowlen = np.diff(indptr)
-        rows = np.repeat(np.arange(ns, dtype=np.intp), rowlen)
-        keys = rows * ns + indices  # strictly increasing
+        nnzb = G.indices.shape[0]
         # transposed-block map from a CSR transpose of the index array (O(nnz) counting sort)
-        Gi = sp.csr_matrix((np.arange(nnzb, dtype=np.float64), indices, indptr), shape=(ns, ns))
-        tpos = Gi.T.tocsr()
-        tpos.sort_indices()
-        tpos = tpos.data.astype(np.intp)
-        del Gi, G
+        Gi = sp.csr_matrix((np.arange(nnzb, dtype=np.float64), G.indices, G.indptr), shape=(ns, ns))
+        Gt = Gi.T.tocsr()
+        Gt.sort_indices()
+        tpos = Gt.data.astype(np.intp)
+        del Gi, Gt
         # element positions: search only the a <= b pairs, mirror the rest through tpos
         au, bu = np.triu_indices(nb)
-        Te = T.T
-        posU = np.searchsorted(keys, Te[:, au] * ns + Te[:, bu])
+        posU = _lookup(G.indptr, G.indices, ns, T[au].T, T[bu].T)
         pos = np.empty((ne, nb, nb), dtype=np.intp)
         pos[:, au, bu] = posU
         pos[:, bu, au] = tpos[posU]
-        del posU, keys
+        del posU
+        indptr = G.indptr.astype(np.intp)
+        indices = G.indices.astype(np.intp)
+        del G
+        rowlen = np.diff(indptr)
+        rows = np.repeat(np.arange(ns, dtype=np.intp), rowlen)
         # CSR layout of the blocked vector matrix
-        k_in_row = np.arange(nnzb, dtype=np.intp) - indptr[rows]
-        row3 = 3 * indptr[rows] + k_in_row  # 3-wide slot of block p in CSR row 3r (component row i=0)
+        row3 = 2 * indptr[rows] + np.arange(nnzb, dtype=np.intp)  # = 3 indptr[r] + k: slot of block p in row 3r
         rl = rowlen[rows]
-        del rows, k_in_row
+        del rows
         csr_indptr = np.empty(3 * ns + 1, dtype=np.int64)
         csr_indptr[0] = 0
         csr_indptr[1:] = np.cumsum(np.repeat(3 * rowlen, 3))
@@ -247,30 +280,26 @@ def elasticity_matrix(basis, E_elem, nu_elem, *, pattern: ElasticityPattern | No
     p = int(selem.maxdeg)
     _, dphi, _, W = _ref_grads(selem, intorder if intorder is not None else max(2 * (p - 1), 1))
     nq, nb = dphi.shape[:2]
+    # reference tensor M[k, l, a, b] = sum_q w_q dphi_a/dX_k dphi_b/dX_l (exact for affine tets)
+    M = np.einsum("q,qak,qbl->klab", W, dphi, dphi).reshape(9, nb * nb)
     comp = np.zeros((3, pat.nnzb, 3))  # comp[i, p, j]: component (i, j) of block p
-    dref = dphi.reshape(1, nq * nb, 3)
     for s in range(0, ne, chunk):
         sl = slice(s, min(s + chunk, ne))
         invJ, detJ = _affine(basis.mesh, tind[sl])
-        G = np.matmul(dref, invJ).reshape(-1, nq, nb, 3)  # d phi_a/d x_j = sum_k dphi/dX_k invJ[k, j]
-        Gq = [np.ascontiguousarray(G[..., i]) for i in range(3)]  # (C, q, a)
-        del G
-        wd = W[None, :, None] * detJ[:, None, None]
-        wl, wm = wd * lam[sl, None, None], wd * mu[sl, None, None]
-        Ga = [(g * wm).transpose(0, 2, 1) for g in Gq]  # mu w G_i, (C, a, q)
+        Jt = invJ.transpose(0, 2, 1)  # Jt[e, i, k] = invJ[e, k, i]
+        Jd = Jt * detJ[:, None, None]
+        # C_ij[e, (k, l)] = |J| invJ[k, i] invJ[l, j]  ->  S_ij = C_ij @ M  (one BLAS GEMM per component)
+        Cc = {(i, j): (Jd[:, i, :, None] * Jt[:, j, None, :]).reshape(-1, 9) for i in range(3) for j in range(3)}
+        l_, m_ = lam[sl, None], mu[sl, None]
         idx = pat.pos[sl].ravel()
-        # each component is ONE batched product with the Lame factors folded into the left factor:
-        # K_ii = [(lam+2mu) w G_i | mu w G_k | mu w G_l] @ [G_i; G_k; G_l],  K_ij = [lam w G_i | mu w G_j] @ [G_j; G_i]
         for i in range(3):
             k, l = [c for c in range(3) if c != i]
-            left = np.concatenate([(Gq[i] * (wl + 2 * wm)).transpose(0, 2, 1), Ga[k], Ga[l]], axis=2)
-            right = np.concatenate([Gq[i], Gq[k], Gq[l]], axis=1)
-            comp[i, :, i] += np.bincount(idx, weights=np.matmul(left, right).ravel(), minlength=pat.nnzb)
+            A = (l_ + 2 * m_) * Cc[(i, i)] + m_ * (Cc[(k, k)] + Cc[(l, l)])  # K_ii = (lam+2mu) S_ii + mu (S_kk + S_ll)
+            comp[i, :, i] += np.bincount(idx, weights=(A @ M).ravel(), minlength=pat.nnzb)
         for i, j in ((0, 1), (0, 2), (1, 2)):
-            left = np.concatenate([(Gq[i] * wl).transpose(0, 2, 1), Ga[j]], axis=2)
-            right = np.concatenate([Gq[j], Gq[i]], axis=1)
-            comp[i, :, j] += np.bincount(idx, weights=np.matmul(left, right).ravel(), minlength=pat.nnzb)
-        del Gq, Ga, idx, left, right
+            A = l_ * Cc[(i, j)] + m_ * Cc[(j, i)]  # K_ij = lam S_ij + mu S_ji
+            comp[i, :, j] += np.bincount(idx, weights=(A @ M).ravel(), minlength=pat.nnzb)
+        del Cc, idx, A
     for i, j in ((0, 1), (0, 2), (1, 2)):  # symmetry: component (j, i) of block (r, c) = (i, j) of (c, r)
         comp[j, :, i] = comp[i, pat.tpos, j]
     return pat.to_matrix(comp, fmt)

@@ -126,12 +126,20 @@ def outward_normals(mesh, facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def vertex_normals(mesh, facets: np.ndarray, normals: np.ndarray, areas: np.ndarray) -> np.ndarray:
-    """Area-weighted unit vertex normals (nnodes, 3) from the given facets (zero elsewhere)."""
-    tri = mesh.facets[:, facets]
+    """Unit vertex normals (nnodes, 3) from the given facets (zero elsewhere), with N. Max's
+    weights (J. Graphics Tools 4(2), 1999: sum of e1 x e2 / (|e1|^2 |e2|^2) over the corners),
+    exact for vertices on a sphere - area weights are only first-order accurate, which would
+    spoil the O(h^2) sag correction."""
+    P = mesh.p.T
+    tri = mesh.facets[:, facets].T
     vn = np.zeros((mesh.p.shape[1], 3))
-    for c in range(3):
-        w = np.repeat((normals[:, c] * areas)[None, :], 3, axis=0)
-        vn[:, c] = np.bincount(tri.ravel(), weights=w.ravel(), minlength=mesh.p.shape[1])
+    for k in range(3):
+        v, v1, v2 = tri[:, k], tri[:, (k + 1) % 3], tri[:, (k + 2) % 3]
+        e1, e2 = P[v1] - P[v], P[v2] - P[v]
+        c = np.cross(e1, e2) / (np.einsum("ij,ij->i", e1, e1) * np.einsum("ij,ij->i", e2, e2))[:, None]
+        c *= np.sign(np.einsum("ij,ij->i", c, normals))[:, None]
+        for d in range(3):
+            vn[:, d] += np.bincount(v, weights=c[:, d], minlength=mesh.p.shape[1])
     nrm = np.linalg.norm(vn, axis=1)
     ok = nrm > 0
     vn[ok] /= nrm[ok, None]
@@ -258,8 +266,11 @@ class ContactOperator:
         return self.eps * np.maximum(-self.gap(u), 0.0)
 
     def stiffness(self, active: np.ndarray) -> sp.csr_matrix:
-        d = self.w * self.eps * active
-        return (self.BT @ sp.diags(d) @ self.B).tocsr()
+        """K_c = B_A^T diag(w eps) B_A over the active rows only (N/m): its pattern is that of the
+        active contact points, not of every candidate."""
+        idx = np.flatnonzero(active)
+        BA = self.B[idx]
+        return (BA.T @ sp.diags(self.w[idx] * self.eps[idx]) @ BA).tocsr()
 
     def offset_force(self, active: np.ndarray) -> np.ndarray:
         """-B^T (w eps active g0): the load vector (N) of the initial gaps on the active set."""

@@ -5,11 +5,15 @@ For a fixed active set the penalty problem is linear, so one Newton step is one 
 *mode* m_k (e.g. a rigid end-plate translation along the strand axis, or its rotation about the
 axis) has either a prescribed amplitude q_k or a prescribed generalised reaction
 Q_k = m_k . (K_t u - f_t) (an axial force, a zero torque).  By superposition
-u = u_0 + sum_k q_k u_k: one solve per mode with the same matrix (the LU factor / AMG hierarchy
-is reused), then a small dense system for the force-controlled amplitudes.
+u = u_0 + sum_{k force-controlled} q_k u_k, u_0 carrying the loads and the prescribed
+amplitudes: one solve per force-controlled mode plus one, with the same matrix (the LU factor /
+AMG hierarchy is reused), then a small dense system for the force-controlled amplitudes.
 
 The iteration stops when the active set is unchanged AND the relative residual of the
-equilibrium equations (free DOFs) with the new active set is below ``rtol``.  Should the active
+equilibrium equations (free DOFs, relative to the norm of the internal forces K u on all DOFs,
+i.e. the reaction scale) with the new active set is below ``rtol``; if the active set stays the
+same on two consecutive steps, the residual can only be the linear solver's and is accepted
+within 100 x ``rtol``.  Should the active
 set cycle, the union of the cycling sets is taken (monotone growth) - reported in the history.
 A linear solver failure raises :class:`~ropefem.fem.solvers.SolverError`; a non-converged
 iteration returns ``converged = False`` (the driver refuses to report results then).
@@ -98,7 +102,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     lin_info: list[dict[str, Any]] = []
     t_asm = t_sol = 0.0
     u = np.zeros(n)
-    xs_prev: list[np.ndarray | None] = [None] * (1 + len(ctl.modes))
+    xs_prev: list[np.ndarray | None] = [None] * (1 + sum(k == 'force' for k in ctl.kind))
     converged = False
     q = np.zeros(len(ctl.modes))
     Q = np.zeros(len(ctl.modes))
@@ -108,40 +112,40 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
         Kt = (K + op.stiffness(active)).tocsr() if op.nrows else K
         ft = f + (op.offset_force(active) if op.nrows else 0.0)
         KD = _dirichlet(Kt, fixed, d)
-        rhs = [np.where(free, ft, 0.0)]
-        for m in ctl.modes:
-            b = -(Kt @ m)
-            rhs.append(np.where(free, b, d * m))
+        nm = len(ctl.modes)
+        fc = [j for j, kd in enumerate(ctl.kind) if kd == "force"]
+        # particular solution: loads + every displacement-controlled mode at its value; one more
+        # column per force-controlled mode. Each column x = m + y with y = 0 on the fixed DOFs,
+        # so the right-hand sides carry only physical forces (a d*m on fixed rows would inflate
+        # ||b|| and with it the iterative solver's absolute error).
+        q = np.array([v if kd == "displacement" else 0.0 for kd, v in zip(ctl.kind, ctl.value)])
+        m0 = sum((q[k] * ctl.modes[k] for k in range(nm) if q[k] != 0.0), np.zeros(n))
+        lifts = [m0] + [ctl.modes[j] for j in fc]
+        rhs = [np.where(free, ft - Kt @ m0, 0.0)] + [np.where(free, -(Kt @ ctl.modes[j]), 0.0) for j in fc]
         t1 = time.perf_counter()
         xs = []
         for j, b in enumerate(rhs):
             if not np.any(b):
-                xs.append(np.zeros(n))
+                xs.append(lifts[j].copy())
                 continue
-            x, info = solver.solve(KD, b, x0=xs_prev[j])
+            x0 = None if xs_prev[j] is None else xs_prev[j] - lifts[j]
+            y, info = solver.solve(KD, b, x0=x0)
             info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
             lin_info.append(info)
-            xs.append(x)
+            xs.append(y + lifts[j])
         xs_prev = xs
         t2 = time.perf_counter()
-        # generalised reactions Q_j = m_j . (Kt x - ft) of each column (ft only with the particular part)
-        nm = len(ctl.modes)
-        if nm:
+        if fc:
             R0 = Kt @ xs[0] - ft
-            Rk = [Kt @ xs[k + 1] for k in range(nm)]
-            Q0 = np.array([m @ R0 for m in ctl.modes])
-            Qk = np.array([[ctl.modes[j] @ Rk[k] for k in range(nm)] for j in range(nm)])  # (j, k)
-            q = np.array([v if kd == "displacement" else 0.0 for kd, v in zip(ctl.kind, ctl.value)])
-            fc = [j for j, kd in enumerate(ctl.kind) if kd == "force"]
-            dc = [j for j, kd in enumerate(ctl.kind) if kd == "displacement"]
-            if fc:
-                A = Qk[np.ix_(fc, fc)]
-                bvec = np.array([ctl.value[j] for j in fc]) - Q0[fc] - Qk[np.ix_(fc, dc)] @ q[dc]
-                q[fc] = np.linalg.solve(A, bvec)
-            u = xs[0] + sum(q[k] * xs[k + 1] for k in range(nm))
-            Q = Q0 + Qk @ q
+            Rk = [Kt @ xs[1 + i] for i in range(len(fc))]
+            A = np.array([[ctl.modes[j] @ Rk[i] for i in range(len(fc))] for j in fc])
+            bvec = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
+            q[fc] = np.linalg.solve(A, bvec)
+            u = xs[0] + sum(q[j] * xs[1 + i] for i, j in enumerate(fc))
         else:
             u = xs[0]
+        Rfin = Kt @ u - ft
+        Q = np.array([m @ Rfin for m in ctl.modes])
         t_asm += t1 - t0
         t_sol += t2 - t1
         g = op.gap(u) if op.nrows else np.zeros(0)
@@ -151,7 +155,8 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
         Kn = (K + op.stiffness(new)) if op.nrows else K
         fn = f + (op.offset_force(new) if op.nrows else 0.0)
         r = (Kn @ u - fn)[free]
-        scale = float(np.linalg.norm((K @ u)[free])) + float(np.linalg.norm(f[free])) or 1.0
+        # force scale: internal forces on all DOFs (dominated by the support reactions) + loads
+        scale = float(np.linalg.norm(K @ u)) + float(np.linalg.norm(f)) or 1.0
         rel = float(np.linalg.norm(r)) / scale
         rec = {"iteration": it, "active": int(new.sum()), "changed": changed, "residual": rel,
                "penetration_max_m": float(max(0.0, -g.min())) if g.size else 0.0}
@@ -161,6 +166,12 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
         if changed == 0 and rel < rtol:
             converged = True
             active = new
+            break
+        if changed == 0 and hist[-2:-1] and hist[-2]["changed"] == 0:
+            # same active set twice: the next step would repeat the same linear solve; the
+            # residual is the linear solver's accuracy - accept it only within 100 x rtol
+            converged = rel < 100 * rtol
+            rec["stagnated"] = True
             break
         key = np.packbits(new).tobytes()
         if key in seen:  # cycling: grow the active set monotonically

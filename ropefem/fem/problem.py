@@ -235,7 +235,7 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         # line load: force per length of the contact line in bins along the strand, away from the ends
         s = _strand_coordinate(xk, info)
         mid = (_end_distance(xk, info) >= band_m) & (pk > 0)
-        q_mean = q_max = 0.0
+        q_mean = q_max = None          # None: contact too short to define a line load (a point-like patch)
         if mid.any():
             nb = max(1, int(math.ceil((s[mid].max() - s[mid].min()) / h_bin)))
             edges = np.linspace(s[mid].min(), s[mid].max() + 1e-12, nb + 1)
@@ -257,7 +257,7 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         rec.update(line_load_N_per_m=q_mean, line_load_max_N_per_m=q_max, peak_pressure_Pa=float(pf.max()))
         R1 = s_slave.radius_m
         R2 = s_master.radius_m if s_master is not None else None
-        if q_mean > 0 and R1 and R2:
+        if q_mean and R1 and R2:
             hz = line_contact(q_mean, R1, R2, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
             rec.update(hertz_peak_pressure_Pa=hz.peak_pressure_Pa, hertz_half_width_m=hz.half_width_m,
                        hertz_max_von_mises_Pa=hz.max_von_mises_Pa, hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m)
@@ -352,7 +352,11 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     ctl, bc_meta = bcs.strand_controls(basis, info, ld, axial_force_N)
     opts: dict[str, Any] = {"rtol": sv["rtol"]}
     if sv["linear_solver"] != "direct":
-        opts["B"] = rigid_body_modes(basis)
+        # six rigid-body modes with rotations about each body's own centroid: the bodies are
+        # coupled only through contact springs, so per-body modes are the near-nullspace
+        node_body = np.zeros(basis.N // 3, dtype=np.int64)
+        node_body[basis.element_dofs[0::3].ravel() // 3] = np.repeat(body_elem[None, :], basis.element_dofs.shape[0] // 3, 0).ravel()
+        opts["B"] = rigid_body_modes(basis, node_body)
     solver = get_solver(sv["linear_solver"], **opts)
 
     def prog(rec):

@@ -55,8 +55,10 @@ class SolverError(RuntimeError):
 
 def _node_coords(x) -> np.ndarray:
     """Per-node coordinates (3, nnode) from a skfem vector basis or a (3, nnode) array."""
-    if hasattr(x, "doflocs"):
-        return np.asarray(x.doflocs)[:, ::3]
+    if hasattr(x, "mesh") and hasattr(x, "nodal_dofs"):  # a skfem vector basis (doflocs may be disabled)
+        from ropefem.fem.assembly import node_coordinates
+
+        return node_coordinates(x)
     a = np.asarray(x, dtype=float)
     if a.ndim != 2 or a.shape[0] != 3:
         raise ValueError(f"dof coordinates must have shape (3, ndof/3), got {a.shape}")
@@ -66,7 +68,7 @@ def _node_coords(x) -> np.ndarray:
 def rigid_body_modes(dof_coords, body: np.ndarray | None = None, *, stacked: bool = False) -> np.ndarray:
     """Rigid-body modes of 3-D elasticity, (ndof, 6): translations x, y, z, rotations about x, y, z.
 
-    dof_coords: skfem vector basis (uses ``basis.doflocs``) or node coordinates (3, ndof/3) in m,
+    dof_coords: skfem P1/P2 vector basis (vertices / edge midpoints) or node coordinates (3, ndof/3) in m,
         for the interleaved DOF order ``3*k + c``.
     body: optional body id per node (ndof/3,) (or per DOF, (ndof,)). Rotations are then taken
         about each body's own centroid (better conditioned, and exact per-body kernels).
@@ -119,7 +121,7 @@ def node_dofs(dofs: np.ndarray) -> np.ndarray:
 
 
 def apply_dirichlet(K, f: np.ndarray, dofs: np.ndarray, values: np.ndarray | float | None = None,
-                    *, diag: float | None = None) -> tuple[sp.csr_matrix, np.ndarray]:
+                    *, diag: float | None = None, copy: bool = True) -> tuple[sp.csr_matrix, np.ndarray]:
     """Impose u[dofs] = values by zeroing rows/columns and putting ``diag`` on the diagonal.
 
     ``values``: scalar, one per entry of ``dofs`` or a full-length vector (default 0).
@@ -129,7 +131,7 @@ def apply_dirichlet(K, f: np.ndarray, dofs: np.ndarray, values: np.ndarray | flo
     solution of K_D u = f_D has u[dofs] = values exactly. ``diag`` defaults to the mean of the
     diagonal entries (keeps the conditioning). Reactions: ``K @ u - f`` with the ORIGINAL K, f.
     """
-    K = sp.csr_matrix(K, copy=True)
+    K = sp.csr_matrix(K, copy=copy)  # copy=False modifies a CSR K in place (saves memory)
     n = K.shape[0]
     dofs = np.asarray(dofs, dtype=np.int64).ravel()
     D = np.unique(dofs)
@@ -145,10 +147,10 @@ def apply_dirichlet(K, f: np.ndarray, dofs: np.ndarray, values: np.ndarray | flo
     fD = np.asarray(f, dtype=float) - K @ uD
     fixed = np.zeros(n, dtype=bool)
     fixed[D] = True
-    d = float(np.mean(K.diagonal())) if diag is None else float(diag)
-    rows = np.repeat(np.arange(n), np.diff(K.indptr))
-    K.data[fixed[rows] | fixed[K.indices]] = 0.0
-    K.setdiag(np.where(fixed, d, K.diagonal()))  # diagonal entries exist in an FE pattern
+    diagonal = K.diagonal()
+    d = float(np.mean(diagonal)) if diag is None else float(diag)
+    K.data[np.repeat(fixed, np.diff(K.indptr)) | fixed[K.indices]] = 0.0
+    K.setdiag(np.where(fixed, d, diagonal))  # diagonal entries exist in an FE pattern
     fD[D] = d * uD[D]
     return K, fD
 
@@ -254,28 +256,45 @@ class DirectSolver:
         return x, info
 
 
-class AMGCGSolver:
-    """CG + pyamg smoothed-aggregation V-cycle, 3x3 BSR blocks, rigid-body near-nullspace.
+def _csr_levels(ml, smoother) -> None:
+    """Store every level of a pyamg hierarchy as CSR and set point smoothers on them.
 
-    Options: rtol (1e-8, ||r|| <= rtol ||f||), maxiter (500), max_coarse (1000), blocksize (3),
-    coarse_solver ('splu'), strength, smooth, presmoother/postsmoother (pyamg specs),
-    reuse (True), rebuild_factor (1.5), stall_window (60), B (default near-nullspace).
+    scipy's BSR kernels are slow for 3x3 blocks (a BSR mat-vec measured 3x a CSR one here, and
+    pyamg's block Gauss-Seidel on BSR 9x a CSR Gauss-Seidel sweep); aggregation still used the
+    3x3 block graph during setup."""
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    for lvl in ml.levels:
+        lvl.A = sp.csr_matrix(lvl.A)
+        if hasattr(lvl, "P"):
+            lvl.P = sp.csr_matrix(lvl.P)
+            lvl.R = sp.csr_matrix(lvl.R)
+    change_smoothers(ml, smoother, smoother)
+
+
+class AMGCGSolver:
+    """CG + pyamg smoothed-aggregation V-cycle, 3x3 blocks, rigid-body near-nullspace.
+
+    Options: rtol (1e-8: ||r|| <= rtol ||f||), maxiter (500), max_coarse (1000), blocksize (3),
+    coarse_solver ('splu'), strength, smooth (pyamg specs; default Jacobi prolongation smoothing
+    with Gershgorin 'local' weights - no eigenvalue estimate, setup -45 % here), smoother (symmetric Gauss-Seidel on
+    CSR levels), reuse (True), rebuild_factor (1.5), stall_window (60), B (near-nullspace,
+    e.g. ``rigid_body_modes(basis)``; rows of Dirichlet DOFs may be zeroed).
     """
 
     name = "amg-cg"
 
     def __init__(self, rtol: float = 1e-8, maxiter: int = 500, max_coarse: int = 1000,
                  blocksize: int = 3, coarse_solver: str = "splu", strength: Any = ("symmetric", {"theta": 0.0}),
-                 smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1}),
-                 presmoother: Any = ("block_gauss_seidel", {"sweep": "symmetric"}),
-                 postsmoother: Any = ("block_gauss_seidel", {"sweep": "symmetric"}),
+                 smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
+                 smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
                  improve_candidates: Any = None, reuse: bool = True, rebuild_factor: float = 1.5,
                  stall_window: int = 60, stall_factor: float = 0.9, div_factor: float = 1e6,
                  B: np.ndarray | None = None, **_ignored: Any):
         self.rtol, self.maxiter = float(rtol), int(maxiter)
         self.opts = dict(max_coarse=int(max_coarse), coarse_solver=coarse_solver, strength=strength,
-                         smooth=smooth, presmoother=presmoother, postsmoother=postsmoother,
-                         improve_candidates=improve_candidates)
+                         smooth=smooth, improve_candidates=improve_candidates)
+        self.smoother = smoother
         self.blocksize = int(blocksize)
         self.reuse, self.rebuild_factor = bool(reuse), float(rebuild_factor)
         self.stall = (int(stall_window), float(stall_factor), float(div_factor))
@@ -284,17 +303,20 @@ class AMGCGSolver:
         self._base_its: int | None = None
         self._stale = False
 
-    # -- hierarchy
-    def setup(self, K, B: np.ndarray | None = None):
+    def _build_amg(self, K, B):
         import pyamg
 
-        B = self.B if B is None else B
         bs = self.blocksize if K.shape[0] % max(self.blocksize, 1) == 0 else 1
-        A = _as_bsr(K, bs)
         try:
-            self.ml = pyamg.smoothed_aggregation_solver(A, B=B, **self.opts)
-        except (RuntimeError, np.linalg.LinAlgError) as exc:
-            raise SolverError(f"amg-cg: hierarchy setup failed: {exc} (singular matrix? unsupported body?)") from exc
+            ml = pyamg.smoothed_aggregation_solver(_as_bsr(K, bs), B=B, **self.opts)
+        except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
+            raise SolverError(f"{self.name}: hierarchy setup failed: {exc} (singular matrix? unsupported body?)") from exc
+        _csr_levels(ml, self.smoother)
+        return ml
+
+    # -- hierarchy
+    def setup(self, K, B: np.ndarray | None = None):
+        self.ml = self._build_amg(K, self.B if B is None else B)
         self._base_its, self._stale = None, False
         return self.ml
 
@@ -306,53 +328,54 @@ class AMGCGSolver:
     def solve(self, K, f, B=None, x0=None) -> tuple[np.ndarray, dict]:
         _check_system(K, f)
         f = np.asarray(f, dtype=float)
+        K = K if getattr(K, "format", None) == "csr" else sp.csr_matrix(K)  # keep identity: reuse checks
         t0 = time.perf_counter()
         reused = self.ml is not None and self.reuse and not self._stale and B is None \
-            and self.ml.levels[0].A.shape == K.shape
+            and self._shape == K.shape
         if not reused:
             self.setup(K, B)
+            self._shape = K.shape
         t1 = time.perf_counter()
-        A = self._fine(K, reused)
-        x, res, status = self._run(A, f, x0)
+        x, res, status = self._run(K, f, x0, reused)
         t2 = time.perf_counter()
         setup_s, solve_s = t1 - t0, t2 - t1
         if status != "converged" and reused:  # the old hierarchy no longer fits: rebuild once
             t3 = time.perf_counter()
             self.setup(K, None)
-            A = self._fine(K, False)
             t4 = time.perf_counter()
-            x, res, status = self._run(A, f, x0)
+            x, res, status = self._run(K, f, x0, False)
             setup_s, solve_s, reused = setup_s + t4 - t3, solve_s + time.perf_counter() - t4, False
         its = len(res) - 1
         info = {"solver": self.name, "iterations": its, "residuals": res, "setup_s": setup_s,
                 "solve_s": solve_s, "reused_hierarchy": reused, "dofs": int(K.shape[0]),
-                "levels": len(self.ml.levels), "operator_complexity": float(self.ml.operator_complexity()),
-                "coarse_dofs": int(self.ml.levels[-1].A.shape[0])}
+                "levels": [int(lv.A.shape[0]) for lv in self.ml.levels],
+                "operator_complexity": float(self.ml.operator_complexity())}
         if status != "converged":
-            raise SolverError(f"amg-cg: CG {status} (rtol {self.rtol:g}, maxiter {self.maxiter})", res, info)
+            raise SolverError(f"{self.name}: CG {status} (rtol {self.rtol:g}, maxiter {self.maxiter})", res, info)
         if self._base_its is None:
             self._base_its = its
         elif its > self.rebuild_factor * self._base_its + 2:
             self._stale = True  # rebuild the hierarchy at the next solve
         return x, info
 
-    def _fine(self, K, reused: bool):
-        """The operator CG iterates on (the hierarchy's own copy right after a setup)."""
-        return _as_bsr(K, self.blocksize) if reused else self.ml.levels[0].A
+    _shape = None
 
-    def _run(self, A, f, x0):
+    def _run(self, K, f, x0, reused: bool):
         M = self.ml.aspreconditioner(cycle="V")
-        return _pcg(A, f, M, x0, self.rtol, self.maxiter, *self.stall)
+        return _pcg(K, f, M, x0, self.rtol, self.maxiter, *self.stall)
 
 
 def p1_to_p2_prolongation(basis) -> sp.csr_matrix:
     """Canonical interpolation P (N_P2 x N_P1) of vector P1 fields into vector P2 (interleaved DOFs).
 
     Vertex DOFs map one to one; an edge DOF is the mean of its two end vertices. Needs a
-    ``ElementVector(ElementTetP2())`` basis on a ``MeshTet1``.
+    ``ElementVector(ElementTetP2())`` basis on a ``MeshTet1`` (vertex DOFs first, as skfem numbers).
     """
     mesh = basis.mesh
     nv = mesh.p.shape[1]
+    nd = np.asarray(basis.nodal_dofs)
+    if not np.array_equal(nd[0], 3 * np.arange(nv)):
+        raise ValueError("p-multigrid: expected vertex DOFs 3*v + c first (skfem ElementVector(ElementTetP2))")
     ndof = basis.N // 3
     ed = np.asarray(basis.edge_dofs)[0] // 3  # scalar index of each edge's DOF
     rows = np.concatenate([np.arange(nv), ed, ed])
@@ -362,82 +385,130 @@ def p1_to_p2_prolongation(basis) -> sp.csr_matrix:
     return sp.kron(Ps, sp.identity(3), format="csr")
 
 
-class PMultigridSolver(AMGCGSolver):
-    """P2 -> P1 two-level preconditioner with SA-AMG on the P1 level, inside CG.
+def _lanczos_lmax(A, dh: np.ndarray, steps: int) -> float:
+    """Largest Ritz value of D^-1/2 A D^-1/2 after ``steps`` Lanczos steps (a lower bound of
+    lambda_max(D^-1 A); converges much faster than the power method - which under-estimated it
+    by 15 % after 10 steps on a P2 mesh here and made the Chebyshev smoother diverge)."""
+    n = A.shape[0]
+    dt = A.dtype  # keep vectors in A's precision: scipy would up-cast a float32 A for a float64 vector
+    dh = dh.astype(dt)
+    v = np.random.default_rng(0).standard_normal(n).astype(dt)
+    v /= np.linalg.norm(v)
+    v_old = np.zeros(n, dtype=dt)
+    alpha, beta = [], []
+    b = 0.0
+    for _ in range(min(steps, n)):
+        w = dh * (A @ (dh * v)) - b * v_old
+        a = float(w @ v)
+        w -= a * v
+        alpha.append(a)
+        b = float(np.linalg.norm(w))
+        if b < 1e-12 * abs(a):
+            break
+        beta.append(b)
+        v_old, v = v, (w / b).astype(dt)
+    T = np.diag(alpha) + np.diag(beta[: len(alpha) - 1], 1) + np.diag(beta[: len(alpha) - 1], -1)
+    return float(np.linalg.eigvalsh(T)[-1])
 
-    One cycle: ``nu`` pre-smoothing steps (Chebyshev/Jacobi on the P2 operator), coarse correction
-    P (A_1^-1 approx) P^T r with A_1 = P^T K P solved by one SA V-cycle, ``nu`` post-smoothing
-    steps. Needs ``basis=`` (the P2 vector basis) at construction or ``P=`` (the prolongation).
+
+class Chebyshev:
+    """Chebyshev smoother in D^-1 A on [lmax/ratio, lmax] (e.g. Adams, Brezina, Hu & Tuminaro 2003,
+    J. Comput. Phys. 188: 593-610, "Parallel multigrid smoothing: polynomial versus Gauss-Seidel").
+
+    ``dtype=float32`` keeps a single-precision copy of A for the smoothing mat-vecs (8 instead of 12
+    bytes per stored entry); the outer CG stays in float64, so only the preconditioner is rounded.
+    """
+
+    def __init__(self, A, degree: int = 2, ratio: float = 30.0, dtype=np.float64, power_its: int = 12):
+        self.A = A if A.dtype == dtype else A.astype(dtype)
+        d = A.diagonal()
+        if np.any(d <= 0):
+            raise SolverError("p-multigrid: non-positive diagonal entry (matrix not SPD)")
+        self.dinv = (1.0 / d).astype(dtype)
+        self.degree, self.dtype = int(degree), dtype
+        self.lmax_ritz = _lanczos_lmax(self.A, (1.0 / np.sqrt(d)).astype(dtype), power_its)
+        self.lmax = 1.1 * self.lmax_ritz  # Ritz values approach lmax from below
+        self.lmin = self.lmax / ratio
+
+    def __call__(self, x, b, residual: bool = False):
+        """Apply ``degree`` Chebyshev steps to A x = b from x (None = zero initial guess).
+
+        ``residual=True`` also returns b - A x of the result (kept by the recurrence, so it
+        costs no extra mat-vec)."""
+        A, dinv = self.A, self.dinv
+        theta, delta = 0.5 * (self.lmax + self.lmin), 0.5 * (self.lmax - self.lmin)
+        sigma = theta / delta
+        rho = 1.0 / sigma
+        res = b.copy() if x is None else b - A @ x  # unscaled residual b - A x
+        d = (dinv * res) / theta
+        x = d.copy() if x is None else x + d
+        for k in range(self.degree):
+            if k == self.degree - 1:
+                if residual:
+                    res -= A @ d
+                break
+            res -= A @ d
+            rho_new = 1.0 / (2.0 * sigma - rho)
+            d = (rho_new * rho) * d + (2.0 * rho_new / delta) * (dinv * res)
+            rho = rho_new
+            x = x + d
+        return (x, res) if residual else x
+
+
+class PMultigridSolver(AMGCGSolver):
+    """CG preconditioned by a P2 -> P1 two-level cycle with SA-AMG on the P1 level.
+
+    One application to r: x = S(0, r) (Chebyshev, ``smoother_degree`` mat-vecs on the P2 operator),
+    x += P M1 P^T (r - K x) with M1 one SA V-cycle for the Galerkin P1 operator A1 = P^T K P (for
+    plain elasticity A1 equals the P1 stiffness on the same mesh: P1 is a subspace of P2), then
+    x = S(x, r) (symmetric, so CG applies). Needs ``basis=`` (the P2 vector basis) or ``P=``.
+    ``precond_dtype`` ('float32' default) is the precision of the smoother's copy of K.
     """
 
     name = "p-multigrid"
 
-    def __init__(self, basis=None, P: sp.spmatrix | None = None, smoother_degree: int = 2, **opts: Any):
+    def __init__(self, basis=None, P: sp.spmatrix | None = None, smoother_degree: int = 2,
+                 precond_dtype: str = "float32", **opts: Any):
         super().__init__(**opts)
         self.P = P if P is not None else (p1_to_p2_prolongation(basis) if basis is not None else None)
         self.degree = int(smoother_degree)
-        self.Bc = None
+        self.dtype = np.dtype(precond_dtype).type
+        self.smoothP2: Chebyshev | None = None
+        self._K_smoothed = None
 
     def setup(self, K, B: np.ndarray | None = None):
         if self.P is None:
             raise SolverError("p-multigrid needs basis= or P= (the P1->P2 interpolation)")
         B = self.B if B is None else B
         P = self.P
-        self.A = sp.csr_matrix(K)
-        A1 = (P.T @ self.A @ P).tocsr()
-        # P2 vertex DOFs are the P1 DOFs: the coarse near-nullspace is B at the vertex rows
-        Bc = None
-        if B is not None:
-            nv3 = P.shape[1]
-            Bc = np.asarray(B)[:nv3]
-        self.coarse = AMGCGSolver(**{**self.opts, "blocksize": self.blocksize})
-        self.coarse.setup(A1, Bc)
-        self.ml = self.coarse.ml
-        self.dinv = 1.0 / self.A.diagonal()
-        # spectral bound of D^-1 A for Chebyshev (a few power iterations)
-        rng = np.random.default_rng(0)
-        v = rng.standard_normal(self.A.shape[0])
-        for _ in range(12):
-            v = self.dinv * (self.A @ v)
-            v /= np.linalg.norm(v)
-        self.lmax = 1.1 * float(v @ (self.dinv * (self.A @ v)))
+        self.PT = P.T.tocsr()
+        A1 = (self.PT @ K @ P).tocsr()
+        Bc = None if B is None else np.asarray(B)[: P.shape[1]]  # P2 vertex rows = P1 DOFs
+        self.ml = self._build_amg(A1, Bc)
+        self.smoothP2 = Chebyshev(K, self.degree, dtype=self.dtype)
+        self._K_smoothed = K
         self._base_its, self._stale = None, False
         return self.ml
 
-    def _smooth(self, A, x, b):
-        # Chebyshev polynomial in D^-1 A over [lmax/30, lmax] (Adams et al., 2003)
-        lmax = self.lmax
-        lmin = lmax / 30.0
-        theta, delta = 0.5 * (lmax + lmin), 0.5 * (lmax - lmin)
-        sigma = theta / delta
-        rho = 1.0 / sigma
-        r = self.dinv * (b - A @ x)
-        d = r / theta
-        for _ in range(self.degree):
-            x = x + d
-            r = r - self.dinv * (A @ d)
-            rho_new = 1.0 / (2.0 * sigma - rho)
-            d = rho_new * rho * d + 2.0 * rho_new / delta * r
-            rho = rho_new
-        return x
-
-    def _run(self, A, f, x0):
-        P = self.P
-        PT = P.T.tocsr()
+    def _run(self, K, f, x0, reused: bool):
+        if reused and K is not self._K_smoothed:  # keep the coarse hierarchy, refresh the fine smoother's copy
+            old = self.smoothP2
+            self.smoothP2 = Chebyshev.__new__(Chebyshev)
+            self.smoothP2.__dict__.update(old.__dict__)
+            self.smoothP2.A = K.astype(self.dtype) if K.dtype != self.dtype else K
+            self.smoothP2.dinv = (1.0 / K.diagonal()).astype(self.dtype)
+        self._K_smoothed = K
+        S, P, PT, dt = self.smoothP2, self.P, self.PT, self.dtype
         Mc = self.ml.aspreconditioner(cycle="V")
 
         def apply(r):
-            x = self._smooth(A, np.zeros_like(r), r)
-            rc = PT @ (r - A @ x)
-            x = x + P @ Mc.matvec(rc)
-            return self._smooth(A, x, r)
+            r = r.astype(dt)
+            x, res = S(None, r, residual=True)
+            x = x + (P @ Mc.matvec(PT @ res.astype(np.float64))).astype(dt)
+            return S(x, r).astype(np.float64)
 
-        M = spla.LinearOperator(A.shape, matvec=apply, dtype=float)
-        return _pcg(A, f, M, x0, self.rtol, self.maxiter, *self.stall)
-
-    def _fine(self, K, reused: bool):
-        self.A = sp.csr_matrix(K)
-        return self.A
+        M = spla.LinearOperator(K.shape, matvec=apply, dtype=float)
+        return _pcg(K, f, M, x0, self.rtol, self.maxiter, *self.stall)
 
     def solve(self, K, f, B=None, x0=None):
         x, info = super().solve(K, f, B=B, x0=x0)
@@ -446,7 +517,8 @@ class PMultigridSolver(AMGCGSolver):
 
 
 class AutoSolver:
-    """``direct`` below ``direct_max_dofs`` DOFs, else ``amg-cg`` (same options)."""
+    """``direct`` up to ``direct_max_dofs`` DOFs (default 60 000); above, ``p-multigrid`` when a
+    P2 ``basis=`` is given, else ``amg-cg`` (same options)."""
 
     name = "auto"
 
@@ -459,11 +531,21 @@ class AutoSolver:
         if self._impl is not None:
             self._impl.update(K, reuse)
 
+    def _choice(self, n: int):
+        if n <= self.nmax:
+            return DirectSolver
+        b = self.opts.get("basis")
+        if self.opts.get("P") is not None or (b is not None and getattr(b.elem, "elem", None) is not None
+                                             and int(b.elem.elem.maxdeg) == 2):
+            return PMultigridSolver
+        return AMGCGSolver
+
     def solve(self, K, f, B=None, x0=None):
-        want = DirectSolver if K.shape[0] <= self.nmax else AMGCGSolver
+        want = self._choice(K.shape[0])
         if not isinstance(self._impl, want):
             self._impl = want(**self.opts)
-        return self._impl.solve(K, f, B=B, x0=x0)
+        x, info = self._impl.solve(K, f, B=B, x0=x0)
+        return x, info
 
 
 SOLVERS: dict[str, Callable[..., Any]] = {

@@ -1,0 +1,48 @@
+"""``ropefem solve CASE.toml --out DIR``: mesh (cached) + contact FE solve -> solution.vtu, results.json."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("case", help="strand case file (TOML)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--force", type=float, default=None, help="axial force (N), overrides [load].axial_force_N")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--no-vtu", action="store_true", help="skip the VTU files (results.json only)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ropefem.case import load_case
+    from ropefem.progress import set_quiet, status
+    from ropefem.schema import CaseError
+
+    if args.quiet:
+        set_quiet(True)
+    case = load_case(args.case)  # validate before any output
+    if args.force is not None and not 0.0 <= args.force <= 1e8:
+        raise CaseError("--force", args.force, ">= 0 and <= 1e8 (N)", "out of range")
+    ld = case["load"]
+    if args.force is None and ld["axial_force_N"] is None and ld["axial_displacement_m"] is None:
+        raise CaseError("load.axial_force_N", None, "a force (N), load.axial_displacement_m or --force", "missing load")
+    from geometry import build_mesh
+
+    from ropefem.fem import solve_case
+    from ropefem.fem.problem import NewtonError
+    from ropefem.fem.solvers import SolverError
+
+    mesh = build_mesh(case, progress=not args.quiet)
+    try:
+        sol = solve_case(case, mesh, axial_force_N=args.force, progress=not args.quiet)
+    except (NewtonError, SolverError) as exc:
+        import sys
+
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    out = Path(args.out)
+    if args.no_vtu:
+        sol.basis = None
+    sol.write(out)
+    status(f"solve: wrote {out}/results.json")
+    return 0
