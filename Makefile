@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed-stamp
 RESULTS ?= results
 QUIET   ?=
 
-.PHONY: install sysdeps test case-1x36 case-1x6 case-1x6-sheave bench verify clean
+.PHONY: install sysdeps test case-1x36 case-1x6 case-1x6-sheave case-marion7800 bench verify clean
 
 $(STAMP): pyproject.toml
 	@bash scripts/sysdeps.sh
@@ -31,6 +31,9 @@ case-1x6: $(STAMP)
 
 case-1x6-sheave: $(STAMP)
 	$(BIN)/ropefem run cases/1x6-sheave.toml --out $(RESULTS)/1x6-sheave $(QUIET)
+
+case-marion7800: $(STAMP)
+	$(BIN)/ropefem dynamics cases/marion7800.toml --out $(RESULTS)/marion7800 $(QUIET)
 
 # Long studies: never part of `make test`.
 bench: $(STAMP)

@@ -22,17 +22,19 @@ def run(out_dir: Path) -> dict:
     t0 = time.perf_counter()
     codegen.load_functions()                       # generate once (or load from the cache)
     t_load = time.perf_counter() - t0
-    walls = []
+    walls, cpus = [], []
     h = None
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         h = simulate(case, progress=False)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)   # CPU time: the wall time on an idle core
     s = write_outputs(h, Path(out_dir) / "dynamics")
     return {
         "equations_load_or_generate_s": round(t_load, 3),
         "cycle_wall_s_min": round(min(walls), 3),
         "cycle_wall_s_all": [round(w, 3) for w in walls],
+        "cycle_cpu_s_min": round(min(cpus), 3),
         "target_s": 2.0,
         "samples": s["samples"],
         "peak_drag_N": s["peaks"]["drag_tension_N"]["value"],

@@ -90,7 +90,7 @@ def _case(order: int, msh: str, path: str) -> dict:
     traction = F_N / (np.pi * R_M**2)
     if path == "fast":
         from ropefem.fem.assembly import ElasticityPattern, elasticity_matrix
-        from ropefem.fem.solvers import apply_dirichlet, get_solver, node_dofs, rigid_body_modes
+        from ropefem.fem.solvers import apply_dirichlet, facet_dofs, get_solver, rigid_body_modes
 
         b = Basis(m, elem, intorder=1, disable_doflocs=True)  # the fast kernels use neither
         t = tick("basis", t)
@@ -99,7 +99,7 @@ def _case(order: int, msh: str, path: str) -> dict:
         K = elasticity_matrix(b, E_PA, NU, pattern=pat)
         t = tick("matrix", t)
         f = LinearForm(lambda v, w: traction * v[2]).assemble(FacetBasis(m, elem, facets="z1", intorder=2))
-        D = node_dofs(b.get_dofs("z0").all())
+        D = facet_dofs(b, "z0")
         Kd, fd = apply_dirichlet(K, f, D, copy=False)
         del K
         B = rigid_body_modes(b)
@@ -113,7 +113,7 @@ def _case(order: int, msh: str, path: str) -> dict:
         clock["setup"] = (info["setup_s"], tot_c * info["setup_s"] / max(tot_w, 1e-12))
         clock["solve"] = (info["solve_s"], tot_c * info["solve_s"] / max(tot_w, 1e-12))
         its, N = info["iterations"], b.N
-        uz = x[b.get_dofs("z1").all("u^3")]
+        uz = x[facet_dofs(b, "z1")[2::3]]
         nnz = Kd.nnz
     else:
         import pyamg

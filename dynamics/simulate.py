@@ -52,7 +52,6 @@ class Schedule:
     drag: Profile
     hoist: Profile | None
     scale: float
-    m_full: float = 0.0
     drag_return: Profile | None = None     # drag profile after the slack dump (built at its start)
     t_return: float = math.inf
 
@@ -224,14 +223,27 @@ class Model:
         if phase == "dig" and self.m.friction["enabled"]:
             e = self.evaluate(t, x[:6], x[6:12], phase)
             return np.concatenate([x[6:12], e["qdd"], e["P"]])
+        return self._lean(t, x, phase, t)[0]
+
+    def sample_terms(self, t, x, phase, t_ref):
+        """Multipliers and the pieces stored per sample (lean path unless friction is on)."""
+        if phase == "dig" and self.m.friction["enabled"]:
+            e = self.evaluate(t, x[:6], x[6:12], phase, t_ref=t_ref)
+            return e["lam"], e["p"], e["F"], e["C"], e["r"]
+        return self._lean(t, x, phase, t_ref, full=True)[1]
+
+    def _lean(self, t, x, phase, t_ref, full=False):
         # pure-Python assembly: for a 11x11 system the small numpy operations cost more than
         # the arithmetic, so only the final solve goes through numpy
         q, u = x[:6].tolist(), x[6:12].tolist()
-        mH, mdot = self.bucket_mass(t)
-        p = self.m.with_masses(q[1], q[2], mH).tolist()
+        mH, mdot = self.bucket_mass(t_ref)
+        pa = self.m.with_masses(q[1], q[2], mH)
+        p = pa.tolist()
+        t = t_ref
         M, f0, G, C, J, Jdq, dE = self.f.terms(q, u, p)
         b = list(f0)
         P_app = 0.0
+        Fx = Fy = 0.0
         if phase == "dig":     # cutting resistance + soil pick-up on the bucket (see applied())
             vx = sum(G[4 * i] * u[i] for i in range(6))
             vy = sum(G[4 * i + 1] * u[i] for i in range(6))
@@ -277,7 +289,12 @@ class Model:
         out[12] = sum(l * j for l, j in zip(sol[6:].tolist(), Jus))
         out[13] = P_app - c * (w1 * w1 + w2 * w2)
         out[14] = dE[0] * lr * u[1] + dE[1] * lr * u[2] + dE[2] * mdot
-        return out
+        if not full:
+            return out, None
+        lam = np.zeros(7)
+        lam[list(A)] = sol[6:]
+        r = np.array([s0[0], s1[0], s2[0], 0.0, 0.0, 0.0, self.m.phi_dig])
+        return out, (lam, pa, np.array([Fx, Fy, 0.0, 0.0]), np.array(C), r)
 
     def _CJ(self, t, q, u):
         p = self.m.with_masses(q[1], q[2], self.bucket_mass(t)[0])
@@ -402,9 +419,9 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
     def sample(t, x, phase, left):
         q, u = x[:6], x[6:12]
         t_ref = np.nextafter(t, -np.inf) if left else t
-        e = model.evaluate(t, q, u, phase, t_ref=t_ref)
-        rows.append((t, phase, q.copy(), u.copy(), e["lam"], x[12:15].copy(), e["p"], e["F"],
-                     model.residual(e["C"], e["r"], phase), e["C"], e["r"]))
+        lam, p, F, C, r = model.sample_terms(t, x, phase, t_ref)
+        rows.append((t, phase, q.copy(), u.copy(), lam, x[12:15].copy(), p, F,
+                     model.residual(C, r, phase), C, r))
 
     def breakpoints():
         k = set([b for _, a, b in sched.bounds] + list(sched.swing.t) + list(sched.drag.t))

@@ -460,6 +460,11 @@ def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int) 
                           # the statistical profiler samples every thread each 10 ms: ~10 % of a
                           # GIL-bound FE solve; we do not use it
                           "distributed.worker.profile.enabled": False,
+                          # without dask's default MALLOC_TRIM_THRESHOLD_=65536 (which also turns off
+                          # glibc's adaptive mmap threshold): FE solves in workers took 20-40 % more
+                          # CPU with it (measured, docs/pipeline.md); one BLAS/OpenMP thread per worker
+                          "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                                                  "OPENBLAS_NUM_THREADS": 1},
                           "distributed.worker.daemon": False, "distributed.logging.distributed": "error"}):
         import warnings
 

@@ -84,3 +84,17 @@ def test_find_pairs_master_slave_rule():
     assert find_pairs(m, s, 0.05e-3) == [(1, 0)]
     s[0].kind, s[1].kind = "wire", "sheave"
     assert find_pairs(m, s, 0.05e-3) == [(0, 1)]            # the sheave is always the master
+
+
+def test_rigid_obstacle_gaps_are_exact_distances():
+    from ropefem.fem.contact import RigidCylinder, RigidGroove
+
+    cyl = RigidCylinder(center=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), radius_m=0.3)
+    x = np.array([[0.31, 0.0, 5.0], [0.0, -0.2, 1.0]])
+    g, n = cyl.gap_normal(x)
+    assert np.allclose(g, [0.01, -0.1]) and np.allclose(n, [[1, 0, 0], [0, -1, 0]])
+    # torus groove: circle of radius 0.3 about y, groove radius 0.008; a point 0.005 below the
+    # groove centre (toward the sheave axis) has 3 mm of room to the groove surface
+    gr = RigidGroove(center=(0.0, 0.0, 0.0), axis=(0.0, 1.0, 0.0), pitch_radius_m=0.3, groove_radius_m=0.008)
+    g, n = gr.gap_normal(np.array([[0.0, 0.0, 0.295], [0.3, 0.002, 0.0]]))
+    assert np.allclose(g, [0.003, 0.006]) and np.allclose(n[0], [0, 0, 1]) and np.allclose(n[1], [0, -1, 0])

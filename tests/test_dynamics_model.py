@@ -192,3 +192,34 @@ def test_fast_rhs_equals_reference_assembly(case, fns):
         e = model.evaluate(t, q, u, phase)
         ref = np.concatenate([u, e["qdd"], e["P"]])
         np.testing.assert_allclose(fast, ref, rtol=1e-10, atol=1e-10 * np.max(np.abs(ref)))
+
+
+def test_rope_ground_friction_opposes_the_rope_motion(case, fns):
+    """(3.75)-(3.78): with the drag rope end pushed 0.5 m below the bank, the friction force is
+    non-zero and dissipative (F . v_material < 0) for reel-in and for pay-out."""
+    import copy
+
+    from dynamics.params import IDX
+    from dynamics.simulate import Model
+
+    c = copy.deepcopy(case)
+    c["friction"]["enabled"] = True
+    model = Model(c, fns)
+    m = model.m
+    # move the bank 0.5 m + (rope end height above it) outward along its normal
+    q = m.q0.copy()
+    g_ = np.array([math.cos(q[3]), -math.sin(q[3])])
+    end = m.p[[IDX["xB1"], IDX["yB1"]]] + q[1] * g_
+    A = m.p[[IDX["xA"], IDX["yA"]]]
+    shift = float((end - A) @ m.bank_n) + 0.5
+    m.p[IDX["xA"]] += shift * m.bank_n[0]
+    m.p[IDX["yA"]] += shift * m.bank_n[1]
+    q[3] += 0.05                             # rope steeper than the bank: it enters the ground
+    for ldot in (-1.32, 1.0):
+        u = np.array([0.0, ldot, 0.0, 0.01, 0.0, 0.0])
+        p = m.with_masses(q[1], q[2], 5e4)
+        F = model._friction(q, u, p)
+        s3 = p[IDX["s3"]]
+        v = ldot * np.array([math.cos(q[3]), -math.sin(q[3])]) + s3 * u[3] * np.array([-math.sin(q[3]), -math.cos(q[3])])
+        assert np.linalg.norm(F) > 0.0
+        assert F @ v < 0.0

@@ -5,9 +5,9 @@ import pytest
 from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
 
 from ropefem.fem.assembly import elasticity_matrix
-from ropefem.fem.post import (nodal_projection_per_body, principal, quadrature, stresses, von_mises,
-                              wire_results)
-from ropefem.fem.solvers import apply_dirichlet, get_solver, node_dofs, rigid_body_modes
+from ropefem.fem.post import (axial_force, nodal_projection_per_body, principal, quadrature, section_force,
+                              stresses, vertex_stresses, von_mises, wire_results)
+from ropefem.fem.solvers import apply_dirichlet, get_solver
 from ropefem.fem.vtu import solution_vtu
 
 
@@ -55,6 +55,19 @@ def test_axial_force_and_stress_of_bar(elem):
     res = wire_results(b, x, np.zeros_like(body), E, 0.3, (0, 0, 1), (0, 0, 0), station_m=0.043,
                        half_width_m=0.011, end_band_m=0.01)
     assert res[0]["axial_force_N"] == pytest.approx(F, rel=0.01)  # issue 3: within 1 %
+    # exact plane cut: the FE field is exact here, so the section force is F to round-off, at a
+    # station between mesh planes, on a mesh plane (0.0625) and on a tilted plane (F n_z)
+    sv = vertex_stresses(b, x, E, 0.3)
+    for s0 in (0.0123, 0.0625):
+        Fs, A = section_force(b, sv, (0, 0, 1), (0, 0, 0), s0)
+        assert Fs == pytest.approx(F, rel=1e-9) and A == pytest.approx(a * a, rel=1e-12)
+    n = np.array([0.1, 0.2, 1.0])
+    Fs, _ = section_force(b, sv, n, (0, 0, 0), 0.05)
+    assert Fs == pytest.approx(F * n[2] / np.linalg.norm(n), rel=1e-9)
+    # hat-window average (quadrature error of the kinked window, documented): within 1 %
+    q = quadrature(b)
+    Fw = axial_force(q, stresses(b, x, E, 0.3), (0, 0, 1), (0, 0, 0), 0.043, 0.011)
+    assert Fw == pytest.approx(F, rel=0.01)
     assert res[0]["max_von_mises_Pa"] == pytest.approx(F / a**2, rel=1e-6)
     assert res[0]["max_principal_Pa"] == pytest.approx(F / a**2, rel=1e-6)
     loc = np.array(res[0]["location_m"])

@@ -10,7 +10,7 @@ import pytest
 from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
 
 from ropefem.fem.assembly import elasticity_matrix
-from ropefem.fem.solvers import SolverError, apply_dirichlet, get_solver, node_dofs, rigid_body_modes
+from ropefem.fem.solvers import SolverError, apply_dirichlet, facet_dofs, get_solver, node_dofs, rigid_body_modes
 
 E, NU, F, A_SIDE, L = 200e9, 0.3, 1000.0, 0.01, 0.1
 
@@ -92,3 +92,11 @@ def test_non_converging_raises_with_history():
 def test_unknown_solver_names_choices():
     with pytest.raises(ValueError, match="amg-cg"):
         get_solver("gmres")
+
+
+@pytest.mark.parametrize("elem", [ElementTetP1(), ElementTetP2()], ids=["P1", "P2"])
+def test_facet_dofs_equal_skfem_get_dofs(elem):
+    m, b, K, f = _bar(elem, nz=4)
+    for name in ("z0", "x0"):
+        assert np.array_equal(facet_dofs(b, name), np.sort(b.get_dofs(name).all()))
+        assert np.array_equal(facet_dofs(b, name), node_dofs(facet_dofs(b, name)))  # whole nodes

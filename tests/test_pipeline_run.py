@@ -157,3 +157,38 @@ def test_failing_stage_is_one_line_and_leaves_nothing(fakes, tmp_path, capsys):
     assert rc == 1 and "\n" not in err
     assert err.startswith("ropefem run: FE solve at 1 load level(s) failed: RuntimeError: fake solver diverged")
     assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
+
+
+def test_real_full_pipeline_with_load_history(tmp_path, monkeypatch):
+    """Real geometry + FE + fatigue from a loads.csv: every stage's outputs, renders, report;
+    run twice with separate caches -> byte-identical results.json."""
+    from ropefem.case import load_case
+    from ropefem.pipeline import StageUnavailable, check_stages
+
+    case = load_case(DATA / "tiny-csv.toml")
+    try:
+        check_stages(case, "full")
+    except StageUnavailable as exc:
+        pytest.skip(str(exc))
+    blobs = []
+    for run in ("a", "b"):
+        monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / f"cache-{run}"))
+        out = tmp_path / run
+        args = ["run", str(DATA / "tiny-csv.toml"), "--out", str(out), "--quiet"] + (["--no-render"] if run == "b" else [])
+        assert main(args) == 0
+        blobs.append((out / "results.json").read_bytes())
+    a = tmp_path / "a"
+    res = json.loads(blobs[0])
+    assert len(res["levels"]) == 2 and all(lv["converged"] for lv in res["levels"])
+    for name in ("fatigue/fatigue.json", "dynamics/loads.csv", "mesh/mesh.vtu", "figures/von_mises.png",
+                 "figures/section.png", "figures/layers.png", "report.html"):
+        assert (a / name).is_file(), name
+    import csv
+    with open(DATA / "loads-small.csv") as fh:
+        peak = max(float(r["drag_tension_N"]) for r in csv.DictReader(fh))
+    assert res["fatigue"]["summary"]["peak_rope_tension_N"] == pytest.approx(peak, rel=1e-9)
+    assert res["loads"]["peak_tension_N"] == pytest.approx(peak, rel=1e-12)
+    # results.json does not list the figures of a --no-render run: compare without them
+    ra, rb = json.loads(blobs[0]), json.loads(blobs[1])
+    ra.pop("figures"), rb.pop("figures")
+    assert ra == rb

@@ -34,5 +34,5 @@ def run(args: argparse.Namespace) -> int:
           f"mean {i['quality']['mean_sicn']:.3f}")
     print(f"  min in-layer clearance {gap}; largest wire volume error: linear mesh {vol:.2f} %, "
           f"curved (order=2) mesh {vol2:.3f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s")
-    print(f"  wrote {out / 'mesh.msh'}, {out / 'mesh.vtu'}, {out / 'mesh.json'}")
+    print(f"  wrote {out / 'mesh.msh'}, {out / 'mesh.vtu'}, {out / 'mesh_p2.npz'}, {out / 'mesh.json'}")
     return 0

@@ -42,7 +42,8 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 __all__ = ["Surface", "ContactRows", "ContactOperator", "triangle_rule", "trace_shape",
-           "facet_dofs", "outward_normals", "closest_point_on_triangles", "find_pairs",
+           "facet_dofs", "outward_normals", "vertex_normals", "edge_sags", "sag_at",
+           "closest_point_on_triangles", "find_pairs",
            "build_pair", "build_rigid", "assemble_operator", "RigidCylinder", "RigidGroove"]
 
 
@@ -277,7 +278,7 @@ class ContactOperator:
         return -(self.BT @ (self.w * self.eps * active * self.g0))
 
     def force(self, u: np.ndarray) -> np.ndarray:
-        """Contact force on the DOFs (N): -B^T (w p)... sign: f_c = B^T (w p) acts to open the gap."""
+        """Contact force on the DOFs (N): f_c = B^T (w p), the pressure pushing the gap open."""
         return self.BT @ (self.w * self.pressure(u))
 
 

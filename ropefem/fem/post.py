@@ -16,11 +16,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _ref_grads, _tind, lame, scalar_dofs
+from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _tind, lame, scalar_dofs
 
 __all__ = ["Quadrature", "quadrature", "displacement_gradient", "stresses", "von_mises", "principal",
-           "NodalField", "nodal_projection_per_body", "axial_force", "max_location", "wire_results",
-           "vertex_displacement"]
+           "NodalField", "nodal_projection_per_body", "axial_force", "section_force", "vertex_stresses",
+           "max_location", "wire_results", "vertex_displacement"]
 
 _CHUNK = 20000
 
@@ -55,8 +55,6 @@ def displacement_gradient(basis, u: np.ndarray, X: np.ndarray) -> np.ndarray:
     u = np.asarray(u, dtype=float)
     if u.shape != (basis.N,):
         raise ValueError(f"displacement must have shape ({basis.N},), got {u.shape}")
-    from skfem.quadrature import get_quadrature  # noqa: F401  (keeps the import local like _ref_grads)
-
     selem = basis.elem.elem
     nb = selem.doflocs.shape[0]
     dphi = np.empty((X.shape[1], nb, 3))
@@ -187,6 +185,75 @@ def axial_force(q: Quadrature, sigma: np.ndarray, axis: Sequence[float], origin:
     return float(integrand.sum())
 
 
+def vertex_stresses(basis, u: np.ndarray, E_elem: Any, nu_elem: Any) -> np.ndarray:
+    """Cauchy stress (ne, 4, 3, 3) at the 4 vertices of every element, Pa (element-wise limit:
+    linear inside an element for P2, constant for P1)."""
+    Xv = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])  # mesh.t vertex order
+    H = displacement_gradient(basis, u, Xv)
+    ne = H.shape[0]
+    lam, mu = lame(_elem_arrays(E_elem, ne, "E_elem"), _elem_arrays(nu_elem, ne, "nu_elem"))
+    eps = 0.5 * (H + H.swapaxes(-1, -2))
+    tr = np.trace(eps, axis1=-2, axis2=-1)
+    return 2.0 * mu[:, None, None, None] * eps + (lam[:, None] * tr)[..., None, None] * np.eye(3)
+
+
+def section_force(basis, sigma_v: np.ndarray, axis: Sequence[float], origin: Sequence[float],
+                  station_m: float, elements: np.ndarray | None = None) -> tuple[float, float]:
+    """Exact section force (N) and cut area (m^2) of the plane s = station_m normal to ``axis``.
+
+    F = int_{plane cut} n.sigma.n dA over the elements (mask or indices) cut by the plane, with
+    sigma_v the element-vertex stresses (``vertex_stresses``): the plane cuts a tet in a triangle
+    or a quadrilateral (split in two triangles); n.sigma.n is linear there (P2) so each triangle
+    contributes area x mean of its corner values - exact for P1 and P2 fields.
+    """
+    mesh = basis.mesh
+    tind = _tind(basis)
+    n = np.asarray(axis, dtype=float)
+    n = n / np.linalg.norm(n)
+    sel = np.arange(tind.shape[0]) if elements is None else np.asarray(elements)
+    if sel.dtype == bool:
+        sel = np.nonzero(sel)[0]
+    t = mesh.t[:, tind[sel]].T  # (m, 4)
+    d = (mesh.p.T - np.asarray(origin, dtype=float)) @ n - station_m
+    dv = d[t]
+    pos = dv > 0
+    npos = pos.sum(1)
+    cut = (npos > 0) & (npos < 4)
+    if not cut.any():
+        return 0.0, 0.0
+    t, dv, pos, npos, sel = t[cut], dv[cut], pos[cut], npos[cut], sel[cut]
+    snn = np.einsum("i,evij,j->ev", n, sigma_v[sel], n)  # (m, 4)
+    X = mesh.p.T[t]  # (m, 4, 3)
+    # order the vertices: the lone vertex first (npos 1 or 3), or the two positive ones first (npos 2)
+    key = np.where((npos == 3)[:, None], ~pos, pos)
+    order = np.argsort(~key, axis=1, kind="stable")
+    r = np.arange(t.shape[0])[:, None]
+    dv, snn, X = dv[r, order], snn[r, order], X[r, order]
+
+    def edge(i, j, rows):
+        w = dv[rows, i] / (dv[rows, i] - dv[rows, j])
+        return (X[rows, i] + w[:, None] * (X[rows, j] - X[rows, i]),
+                snn[rows, i] + w * (snn[rows, j] - snn[rows, i]))
+
+    def tri(p0, p1, p2):
+        (a, fa), (b, fb), (c, fc) = p0, p1, p2
+        A = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+        return A, A * (fa + fb + fc) / 3.0
+
+    F = area = 0.0
+    r1 = np.nonzero(npos != 2)[0]  # triangle: lone vertex 0 with 1, 2, 3
+    if r1.size:
+        A, I = tri(edge(0, 1, r1), edge(0, 2, r1), edge(0, 3, r1))
+        F, area = F + I.sum(), area + A.sum()
+    r2 = np.nonzero(npos == 2)[0]  # quadrilateral (0-2, 0-3, 1-3, 1-2), vertices 0, 1 positive
+    if r2.size:
+        q = [edge(0, 2, r2), edge(0, 3, r2), edge(1, 3, r2), edge(1, 2, r2)]
+        A1, I1 = tri(q[0], q[1], q[2])
+        A2, I2 = tri(q[0], q[2], q[3])
+        F, area = F + I1.sum() + I2.sum(), area + A1.sum() + A2.sum()
+    return float(F), float(area)
+
+
 def max_location(values: np.ndarray, x: np.ndarray, keep: np.ndarray | None = None) -> tuple[float, np.ndarray]:
     """Maximum of quadrature-point ``values`` (ne, nq) and its location x (ne, nq, 3) over ``keep``."""
     v = np.where(keep, values, -np.inf) if keep is not None else values
@@ -201,19 +268,23 @@ def wire_results(basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_el
                  axis: Sequence[float], origin: Sequence[float], *, station_m: float | None = None,
                  half_width_m: float | None = None, end_band_m: float = 0.0,
                  bodies: Sequence[int] | None = None, sigma: np.ndarray | None = None,
-                 intorder: int = 2) -> list[dict]:
+                 intorder: int = 2, method: str = "section") -> list[dict]:
     """Per body: axial section force, max von Mises and max principal stress with locations.
 
     axis/origin: strand axis (unit vector) and a point on it (e.g. the centre of end0); s is the
     axial coordinate. station_m: where the section force is taken (default the mid-length of the
-    body's s-range); half_width_m: window half-width (default 1/10 of the s-range).
+    body's s-range). method: ``"section"`` (exact plane cut, ``section_force``) or ``"window"``
+    (hat-window average, ``axial_force``, half-width ``half_width_m``, default 1/10 of the s-range).
     end_band_m: stress maxima ignore quadrature points within this distance of either end of
     the body's s-range (Saint-Venant end effects of clamps and load introduction).
     Returns ``[{"id", "axial_force_N", "max_von_mises_Pa", "max_von_mises_location_m",
     "max_principal_Pa", "max_principal_location_m", "location_m"}]`` (location_m = von Mises).
     """
+    if method not in ("section", "window"):
+        raise ValueError(f"method={method!r}: choose 'section' or 'window'")
     q = quadrature(basis, intorder)
     sig = stresses(basis, u, E_elem, nu_elem, intorder) if sigma is None else sigma
+    sig_v = vertex_stresses(basis, u, E_elem, nu_elem) if method == "section" else None
     vm = von_mises(sig)
     p1 = principal(sig)[..., 0]
     s, _ = _station(q.x, axis, origin)
@@ -228,7 +299,10 @@ def wire_results(basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_el
         lo, hi = float(sb.min()), float(sb.max())
         st = 0.5 * (lo + hi) if station_m is None else float(station_m)
         hw = 0.1 * (hi - lo) if half_width_m is None else float(half_width_m)
-        F = axial_force(q, sig, axis, origin, st, hw, emask)
+        if method == "section":
+            F, _ = section_force(basis, sig_v, axis, origin, st, emask)
+        else:
+            F = axial_force(q, sig, axis, origin, st, hw, emask)
         keep = emask[:, None] & (s >= lo + end_band_m) & (s <= hi - end_band_m)
         vmax, vloc = max_location(vm, q.x, keep)
         pmax, ploc = max_location(p1, q.x, keep)

@@ -336,8 +336,25 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     search = ct.get("search_distance_m") or 0.5 * h
     nrm, ar = contact.outward_normals(skm, all_f)
     vn = contact.vertex_normals(skm, all_f, nrm, ar)
+    rigid_sheave = ct.get("sheave", "deformable") == "rigid" and any(b["kind"] == "sheave" for b in bodies)
+    if rigid_sheave:  # the sheave body is held entirely (inert); the wires meet the exact torus groove
+        surfaces = [s_ for s_ in surfaces if s_.kind != "sheave"]
     pairs = contact.find_pairs(skm, surfaces, search)
     rows = []
+    if rigid_sheave:
+        pl = info["placement"]
+        groove = contact.RigidGroove(center=tuple(pl["sheave_center_m"]), axis=tuple(pl["sheave_axis"]),
+                                     pitch_radius_m=float(pl.get("groove_centre_radius_m") or pl["pitch_radius_m"]),
+                                     groove_radius_m=float(pl["groove_radius_m"]))
+        for s_ in surfaces:
+            r = contact.build_rigid(skm, basis, s_, groove, search_m=search, penalty_factor=ct["penalty_factor"],
+                                    order=order, curvature=ct.get("curvature_correction", True), vn=vn,
+                                    name="rigid_groove")
+            if r is not None:
+                r.surfaces = (s_, contact.Surface("rigid_groove", -1, np.zeros(0, dtype=np.int64),
+                                                  mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
+                                                  -float(pl["groove_radius_m"]), "sheave"))
+                rows.append(r)
     for i, j in pairs:
         r = contact.build_pair(skm, basis, surfaces[i], surfaces[j], search_m=search,
                                penalty_factor=ct["penalty_factor"], order=order, curvature=ct.get("curvature_correction", True),
@@ -350,13 +367,15 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
 
     # ---- supports, loads, Newton
     ctl, bc_meta = bcs.strand_controls(basis, info, ld, axial_force_N)
+    if rigid_sheave:
+        sheave_id = [b["id"] for b in bodies if b["kind"] == "sheave"][0]
+        sd = np.unique(basis.element_dofs[:, body_elem == sheave_id])
+        ctl.fixed = np.unique(np.concatenate([ctl.fixed, sd]))
     opts: dict[str, Any] = {"rtol": sv["rtol"]}
     if sv["linear_solver"] != "direct":
-        # six rigid-body modes with rotations about each body's own centroid: the bodies are
-        # coupled only through contact springs, so per-body modes are the near-nullspace
-        node_body = np.zeros(basis.N // 3, dtype=np.int64)
-        node_body[basis.element_dofs[0::3].ravel() // 3] = np.repeat(body_elem[None, :], basis.element_dofs.shape[0] // 3, 0).ravel()
-        opts["B"] = rigid_body_modes(basis, node_body)
+        # global rigid-body modes as near-nullspace (per-body rotation centres were tried: more
+        # CG iterations, 86-122 vs 61-110 on the 13k-DOF U&J strand)
+        opts["B"] = rigid_body_modes(basis)
     solver = get_solver(sv["linear_solver"], **opts)
 
     def prog(rec):
@@ -385,7 +404,11 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     axis = -np.asarray(e0["axis"], float)
     origin = np.asarray(e0["point_m"], float)
     s_q = _strand_coordinate(q.x.reshape(-1, 3), info).reshape(q.dV.shape)
-    s_mid = 0.5 * L if straight else float(np.median(s_q))
+    if straight:
+        s_mid = 0.5 * L
+    else:  # middle of the strand between its two end centres, in the same coordinate
+        ends = np.array([info["ends"]["end0"]["point_m"], info["ends"]["end1"]["point_m"]], float)
+        s_mid = float(np.mean(_strand_coordinate(ends, info)))
     ys = mat["yield_strength_Pa"]
     wires, flags = [], []
     for b in bodies:

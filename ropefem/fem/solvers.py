@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["SolverError", "get_solver", "rigid_body_modes", "apply_dirichlet", "node_dofs",
+__all__ = ["SolverError", "get_solver", "rigid_body_modes", "apply_dirichlet", "node_dofs", "facet_dofs",
            "SOLVERS", "DirectSolver", "AMGCGSolver", "PMultigridSolver", "p1_to_p2_prolongation"]
 
 
@@ -112,6 +112,19 @@ def rigid_body_modes(dof_coords, body: np.ndarray | None = None, *, stacked: boo
     for m in range(6):
         out[rows, 6 * b3 + m] = B[:, m]
     return out
+
+
+def facet_dofs(basis, facets) -> np.ndarray:
+    """Every DOF on the given boundary facets (indices, or a ``mesh.boundaries`` name): vertex AND
+    edge DOFs of P2, all components - what a clamp must fix. Equals
+    ``basis.get_dofs(facets).all()`` (sorted) but works with ``disable_doflocs=True`` bases."""
+    m = basis.mesh
+    f = np.asarray(m.boundaries[facets] if isinstance(facets, str) else facets)
+    parts = [np.asarray(basis.nodal_dofs)[:, np.unique(m.facets[:, f])].ravel()]
+    ed = np.asarray(basis.edge_dofs)
+    if ed.size:
+        parts.append(ed[:, np.unique(m.f2e[:, f])].ravel())
+    return np.unique(np.concatenate(parts))
 
 
 def node_dofs(dofs: np.ndarray) -> np.ndarray:

@@ -29,6 +29,8 @@ CONTACT = Section({
     "penalty_factor": Num("", default=10.0, gt=0.0, le=1e4, doc="penalty stiffness = factor x E / h"),
     "search_distance_m": Num("m", default=None, gt=0.0, le=0.01,
                              doc="contact search distance (default half the mean surface element size)"),
+    "sheave": Str(default="deformable", choices=("deformable", "rigid"),
+                  doc="sheave model: deformable body clamped at its bore, or a rigid analytic (torus) groove"),
     "curvature_correction": Bool(default=True,
                                  doc="measure initial gaps between quadratic surface reconstructions (removes facet sag)"),
 }, default={}, doc="contact (frictionless Gauss-point-to-surface penalty)")
