@@ -24,16 +24,16 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 case-1x36: $(STAMP)
-	$(BIN)/ropefem run cases/1x36.toml --out $(RESULTS)/1x36 $(QUIET)
+	$(BIN)/ropefem run cases/1x36.toml --out $(RESULTS)/1x36 $(if $(QUIET),--quiet)
 
 case-1x6: $(STAMP)
-	$(BIN)/ropefem run cases/1x6.toml --out $(RESULTS)/1x6 $(QUIET)
+	$(BIN)/ropefem run cases/1x6.toml --out $(RESULTS)/1x6 $(if $(QUIET),--quiet)
 
 case-1x6-sheave: $(STAMP)
-	$(BIN)/ropefem run cases/1x6-sheave.toml --out $(RESULTS)/1x6-sheave $(QUIET)
+	$(BIN)/ropefem run cases/1x6-sheave.toml --out $(RESULTS)/1x6-sheave $(if $(QUIET),--quiet)
 
 case-marion7800: $(STAMP)
-	$(BIN)/ropefem dynamics cases/marion7800.toml --out $(RESULTS)/marion7800 $(QUIET)
+	$(BIN)/ropefem dynamics cases/marion7800.toml --out $(RESULTS)/marion7800 $(if $(QUIET),--quiet)
 
 # Long studies: never part of `make test`.
 bench: $(STAMP)

@@ -4,9 +4,12 @@ three mesh sizes, fixed and free end rotation, against Costello's theory; plus t
 Markdown table ``verify_convergence.md`` (pasted into docs/verification.md).
 
 Environment: ``ROPEFEM_VERIFY_EPD`` = comma-separated elements per wire diameter (default
-"3,4,5"), ``ROPEFEM_VERIFY_ORDER`` (default 2), ``ROPEFEM_VERIFY_LENGTH`` (strand length in m,
-default the case's 60 mm), ``ROPEFEM_VERIFY_SOLVER`` (default "auto"); the load sweep runs
-with fixed ends at ``ROPEFEM_VERIFY_SWEEP_ORDER`` (default 2) on the middle mesh.
+"2.5,3,3.5": 50-120 k DOFs, what SuperLU handles; about 1-2 h on the shared 2-core machine),
+``ROPEFEM_VERIFY_ORDER`` (default 2), ``ROPEFEM_VERIFY_LENGTH`` (strand length in m, default
+the case's 60 mm; use 0.115 = one lay for the free-end comparison), ``ROPEFEM_VERIFY_SOLVER``
+(default "direct": with contact the AMG path was slower at these sizes); the load sweep runs
+with fixed ends at ``ROPEFEM_VERIFY_SWEEP_ORDER`` (default 1: P1 is accurate for fixed ends,
+see docs/verification.md) on the middle mesh.
 """
 from __future__ import annotations
 
@@ -52,6 +55,7 @@ def _one(case: dict, epd: float, end_rotation: str, force_N: float, cache: Path,
             "core_share_fe": r["wires"][0]["axial_force_N"] / total, "core_share_costello": ref.core_share,
             "torque_fe_Nm": r["end_torque_Nm"], "torque_costello_Nm": ref.torque_Nm,
             "twist_fe_rad_per_m": r["end_rotation_rad"] / r["strand_length_m"], "twist_costello_rad_per_m": ref.twist_rad_per_m,
+            "twist_mid_layer_rad_per_m": r.get("twist_mid_rad_per_m"), "twist_mid_core_rad_per_m": r.get("core_twist_mid_rad_per_m"),
             "core_line_load_fe_N_per_m": q, "core_line_load_costello_N_per_m": ref.contact_line_load_N_per_m,
             "max_von_mises_mid_Pa": [x["max_von_mises_Pa"] for x in r["wires"]], "flags": len(r["flags"])}
 
@@ -63,11 +67,11 @@ def run(out_dir: Path) -> dict:
     cache = out / "cache"
     case = load_case(ROOT / "cases" / "utting-jones.toml")
     case["solver"]["order"] = int(os.environ.get("ROPEFEM_VERIFY_ORDER", "2"))
-    case["solver"]["linear_solver"] = os.environ.get("ROPEFEM_VERIFY_SOLVER", "auto")
+    case["solver"]["linear_solver"] = os.environ.get("ROPEFEM_VERIFY_SOLVER", "direct")
     if os.environ.get("ROPEFEM_VERIFY_LENGTH"):
         case["placement"]["length_m"] = float(os.environ["ROPEFEM_VERIFY_LENGTH"])
-    sweep_order = int(os.environ.get("ROPEFEM_VERIFY_SWEEP_ORDER", "2"))
-    epds = [float(x) for x in os.environ.get("ROPEFEM_VERIFY_EPD", "3,4,5").split(",")]
+    sweep_order = int(os.environ.get("ROPEFEM_VERIFY_SWEEP_ORDER", "1"))
+    epds = [float(x) for x in os.environ.get("ROPEFEM_VERIFY_EPD", "2.5,3,3.5").split(",")]
     rows = [_one(case, e, er, 40e3, cache) for e in epds for er in ("fixed", "free")]
     sweep = [_one(case, epds[len(epds) // 2], "fixed", f, cache, sweep_order) for f in (10e3, 20e3, 40e3, 60e3, 70e3)]
     res = {"convergence": rows, "load_sweep": sweep}
@@ -75,7 +79,7 @@ def run(out_dir: Path) -> dict:
     lines = [f"Strand length {case['placement']['length_m']:g} m, P{case['solver']['order']}, "
              f"{case['solver']['linear_solver']} solver, 40 kN; load sweep P{sweep_order}.", "",
              "| el/diam | ends | DOFs | Newton | F/eps FE (MN) | Costello* (MN) | diff | core share FE | Costello | "
-             "torque FE (N m) | Costello | twist FE (rad/m) | Costello |", "|" + "---|" * 13]
+             "torque FE (N m) | Costello | plate rotation / L (rad/m) | Costello |", "|" + "---|" * 13]
     for r in rows:
         lines.append(f"| {r['elements_per_diameter']:g} | {r['end_rotation']} | {r['dofs']} | {r['newton_iterations']} | "
                      f"{r['stiffness_fe_N'] / 1e6:.3f} | {r['stiffness_costello_mesh_area_N'] / 1e6:.3f} | "

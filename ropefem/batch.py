@@ -147,7 +147,7 @@ def _check_values(key: str, values: Any) -> list[Any]:
 
 def load_batch(path: str | Path) -> Batch:
     """Read a batch file, expand and validate every case (nothing is written)."""
-    from .case import _cross_checks  # the same cross-field checks as load_case
+    from .case import validate_case
     from .pipeline import case_key, has_duty_cycle, load_source
 
     path = Path(path)
@@ -179,9 +179,7 @@ def load_batch(path: str | Path) -> Batch:
         for k, v in params.items():
             data = set_key(data, k, v)
         try:
-            case = validate(strand_case_spec(), data)
-            case["_path"] = str(batch.base_case)
-            _cross_checks(case)
+            case = validate_case(data, batch.base_case)
             source = None
             if batch.stages == "full" and has_duty_cycle(case):
                 dc = case["duty_cycle"]
@@ -211,7 +209,7 @@ def parse_value(text: str) -> Any:
 
 def load_case_with(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
     """:func:`ropefem.case.load_case` with ``KEY=VALUE`` overrides (``ropefem run --set``)."""
-    from .case import _cross_checks, load_case
+    from .case import load_case, validate_case
 
     if not overrides:
         return load_case(path)
@@ -223,10 +221,7 @@ def load_case_with(path: str | Path, overrides: Sequence[str] = ()) -> dict[str,
             raise CaseError("--set", item, "KEY=VALUE, e.g. fatigue.n_load_levels=3", "malformed override")
         _check_key(key, where="--set ")
         data = set_key(data, key, parse_value(text.strip()), where="--set ")
-    case = validate(strand_case_spec(), data)
-    case["_path"] = str(Path(path).resolve())
-    _cross_checks(case)
-    return case
+    return validate_case(data, path)
 
 
 def _params_text(params: dict[str, Any]) -> str:
@@ -451,7 +446,11 @@ def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int) 
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as exc:
+            raise CaseError("--scheduler", scheduler, "a running dask scheduler (dask scheduler; dask worker ADDRESS)",
+                            f"cannot connect ({type(exc).__name__})") from None
     # a crashed worker counts as a failure of the task it ran: retry it `retries` times, then
     # report it (KilledWorker) instead of poisoning the whole batch
     # worker-saturation 1.0: a worker holds only the case it runs, so a crash blames that case alone
@@ -497,14 +496,30 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
     in this process (no dask)."""
     from .cache import cache_root
     from .pipeline import check_stages
-    from .progress import progress as bar
-    from .progress import status as say
 
     t0 = time.perf_counter()
     for case in batch.cases[:1]:
         check_stages(case, batch.stages)
     out_root = Path(out_root).resolve()
     cache = Path(cache_dir).resolve() if cache_dir is not None else cache_root().resolve()
+    # connect before writing anything: an unreachable scheduler is one line, no output folder
+    pre = case_status(out_root, batch.ids)
+    client = cluster = None
+    if workers != 0 and any(v != "done" for v in pre.values()):
+        client, cluster = _client(scheduler, workers, dashboard, batch.retries)
+    try:
+        return _run_batch(batch, out_root, cache, client, workers, t0)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: int, t0: float) -> "BatchResult":
+    from .progress import progress as bar
+    from .progress import status as say
+
     out_root.mkdir(parents=True, exist_ok=True)
     with _batch_lock(out_root):
         _clean_stale(out_root)
@@ -544,7 +559,7 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
                                             "traceback": "".join(traceback.format_exception(error))[-4000:]})
 
         with bar(total=len(tasks), desc=f"batch {batch.name}", unit="case") as pbar:
-            if tasks and workers == 0:
+            if tasks and (workers == 0 or client is None):
                 for task in tasks:
                     for attempt in range(batch.retries + 1):
                         try:
@@ -557,23 +572,17 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
             elif tasks:
                 from distributed import as_completed
 
-                client, cluster = _client(scheduler, workers, dashboard, batch.retries)
-                try:
-                    futs = client.map(execute_case, tasks, key=[f"ropefem-case-{t['id']}" for t in tasks],
-                                      retries=batch.retries, pure=False)
-                    ids = {f.key: t["id"] for f, t in zip(futs, tasks)}
-                    for fut, res in as_completed(futs, with_results=True, raise_errors=False):
-                        cid = ids[fut.key]
-                        if fut.status == "error":
-                            record(cid, None, _task_error(fut, res))
-                        else:
-                            record(cid, res, None)
-                        fut.release()   # its result is on disk: a later worker loss must not recompute it
-                        pbar.update(1)
-                finally:
-                    client.close()
-                    if cluster is not None:
-                        cluster.close()
+                futs = client.map(execute_case, tasks, key=[f"ropefem-case-{t['id']}" for t in tasks],
+                                  retries=batch.retries, pure=False)
+                ids = {f.key: t["id"] for f, t in zip(futs, tasks)}
+                for fut, res in as_completed(futs, with_results=True, raise_errors=False):
+                    cid = ids[fut.key]
+                    if fut.status == "error":
+                        record(cid, None, _task_error(fut, res))
+                    else:
+                        record(cid, res, None)
+                    fut.release()   # its result is on disk: a later worker loss must not recompute it
+                    pbar.update(1)
         csv_path, plots = write_summary(batch, out_root)
     final = case_status(out_root, batch.ids)
     return BatchResult(status=final, ran=ran, skipped=skipped, failed=failed, summary_csv=csv_path,

@@ -21,7 +21,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from .schema import CaseError, Section, Str, validate
 
-__all__ = ["read_toml", "load_case", "load_machine_case", "strand_case_spec", "STRAND_SECTIONS"]
+__all__ = ["read_toml", "load_case", "validate_case", "load_machine_case", "strand_case_spec", "STRAND_SECTIONS"]
 
 #: top-level table -> "module:attribute" of its Section spec
 STRAND_SECTIONS: dict[str, str] = {
@@ -81,17 +81,21 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise CaseError(where, str(exc).splitlines()[0], "valid TOML", "TOML syntax error") from None
 
 
-def load_case(path: str | Path) -> dict[str, Any]:
-    """Read and fully validate a strand case; returns the normalised dict.
+def validate_case(data: dict[str, Any], path: str | Path) -> dict[str, Any]:
+    """Validate parsed case ``data`` as if read from ``path`` (tables, then cross-stage checks).
 
     ``case["_path"]`` holds the resolved file path, so files named inside the case (such as
     the machine case of the duty cycle) resolve relative to it.
     """
-    data = read_toml(path)
     case = validate(strand_case_spec(), data)
     case["_path"] = str(Path(path).resolve())
     _cross_checks(case)
     return case
+
+
+def load_case(path: str | Path) -> dict[str, Any]:
+    """Read and fully validate a strand case; returns the normalised dict."""
+    return validate_case(read_toml(path), path)
 
 
 def _cross_checks(case: dict[str, Any]) -> None:

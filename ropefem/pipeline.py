@@ -400,8 +400,8 @@ def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None =
         prep.timings["dynamics_s"] = t.seconds
         levels = get_stage("load_levels")(case, prep.history)
         if not levels:
-            raise CaseError("duty_cycle.machine_case", case["duty_cycle"]["machine_case"],
-                            "a duty cycle that loads the rope", "no load levels")
+            raise CaseError("duty_cycle", case["duty_cycle"]["machine_case"] or case["duty_cycle"]["loads_csv"],
+                            "a load history that loads the rope", "no load levels")
         prep.levels_N = sorted(float(x) for x in levels)
     elif case["load"]["axial_force_N"] is None and case["load"]["axial_displacement_m"] is None:
         raise CaseError("load.axial_force_N", None, "a force (N) or load.axial_displacement_m",
@@ -502,7 +502,9 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
             mesh, mkey, built = _cached_mesh(case, cache, progress)
             mesh.write(tmp / "mesh")
         timings["mesh_s"], timings["mesh_built"] = t.seconds, built
-        results["mesh"] = {"key": mkey, **strip_timings(_mesh_info(mesh))}
+        # the cached mesh may have been built for another case (same geometry): drop its name
+        results["mesh"] = {"key": mkey, **{k: v for k, v in strip_timings(_mesh_info(mesh)).items()
+                                           if k not in ("case", "name")}}
         # 3. solves
         levels = []
         solutions: dict[float, dict[str, Any]] = {}

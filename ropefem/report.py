@@ -34,11 +34,18 @@ def _fatigue_scalars(fat: dict[str, Any] | None) -> list[tuple[str, str]]:
     if not fat:
         return []
     src = fat.get("summary", fat) if isinstance(fat.get("summary", None), dict) else fat
+    units = (("_Pa", "MPa", 1e6), ("_N", "kN", 1e3), ("_duty_cycles", "duty cycles", 1.0), ("_hours", "h", 1.0),
+             ("_cycles", "cycles", 1.0))
     rows = []
     for k in sorted(src):
         v = src[k]
         if isinstance(v, (int, float)) and not isinstance(v, bool):
-            rows.append((k.replace("_", " "), _fmt(v)))
+            label, scale = k, 1.0
+            for suffix, unit, sc in units:
+                if k.endswith(suffix):
+                    label, scale = f"{k[: -len(suffix)]} ({unit})", sc
+                    break
+            rows.append((f"fatigue: {label.replace('_', ' ')}", _fmt(v, scale)))
     return rows
 
 

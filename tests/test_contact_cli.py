@@ -66,7 +66,7 @@ def test_solve_cli_outputs_and_determinism(tmp_path, env):
     # the plate reaction equals the applied force (force control), the wire section forces add up to it (1 %)
     assert res["reaction_force_N"] == pytest.approx(20000.0, rel=1e-9)
     assert sum(w["axial_force_N"] for w in res["wires"]) == pytest.approx(20000.0, rel=0.01)
-    assert {"id", "layer", "axial_force_N", "max_von_mises_Pa", "location_m"} <= set(res["wires"][0])
+    assert {"id", "name", "layer", "axial_force_N", "max_von_mises_Pa", "max_principal_Pa", "location_m"} <= set(res["wires"][0])
     assert {"pair", "line_load_N_per_m", "peak_pressure_Pa", "hertz_peak_pressure_Pa"} <= set(res["contact_pairs"][0])
 
 

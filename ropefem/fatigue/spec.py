@@ -122,6 +122,16 @@ def check(case: dict[str, Any]) -> None:
         raise CaseError("fatigue.mean_stress", fat["mean_stress"], "'none' with sn_curve = 'en1992-prestressing' "
                         "(a stress-range curve for prestressing levels of mean stress)", "inconsistent choice")
     strand = case.get("strand")
+    force = (case.get("load") or {}).get("axial_force_N")
+    if strand and force is not None:
+        # A static load beyond the strand's aggregate wire breaking force has no linear-elastic
+        # answer; refuse it here rather than print a meaningless stress (the seed's 1,375 kN case).
+        from .similitude import strand_metallic_area
+
+        breaking = strand_metallic_area(strand) * case["material"]["tensile_strength_Pa"]
+        if force > breaking:
+            raise CaseError("load.axial_force_N", force, f"<= strand breaking force {breaking:.4g} N "
+                            "(metallic area x wire tensile strength)", "load above the breaking force")
     if strand:
         d_min = min([strand["core_diameter_m"]] + [l["wire_diameter_m"] for l in strand["layers"]])
         if fat["initial_crack_depth_m"] >= 0.3 * d_min:

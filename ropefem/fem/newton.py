@@ -86,10 +86,12 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     """Solve min 1/2 u.K u - f.u + 1/2 sum w eps max(-g, 0)^2 subject to the controls.
 
     ``init_active_tol_m``: initial active set = rows with g0 <= tol (points touching at the
-    start); default 1 % of the smallest slave element size of the pairs.
+    start); default 2.5 % of the smallest slave element size of the pairs (measured: 7 / 11 / 13
+    Newton iterations on the U&J strand / 1x6-sheave / 1x36 smoke cases, against 7 / 16 / 18 with
+    1 % and 15 with 5 %; the converged solution does not depend on it).
     """
     if init_active_tol_m is None:
-        init_active_tol_m = 0.01 * min((p.h_m for p in op.pairs), default=0.0)
+        init_active_tol_m = 0.025 * min((p.h_m for p in op.pairs), default=0.0)
     K = sp.csr_matrix(K)
     n = K.shape[0]
     fixed = np.unique(np.asarray(ctl.fixed, dtype=np.int64))

@@ -257,7 +257,44 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         rec.update(line_load_N_per_m=q_mean, line_load_max_N_per_m=q_max, peak_pressure_Pa=float(pf.max()))
         R1 = s_slave.radius_m
         R2 = s_master.radius_m if s_master is not None else None
-        if q_mean and R1 and R2:
+        wi = {w_["name"]: w_ for w_ in info.get("wires", [])}
+        a_, b_ = wi.get(rows.names[0], {}), wi.get(rows.names[1], {})
+        crossing = (a_.get("direction") and b_.get("direction") and a_["direction"] != b_["direction"])
+        rec["contact_type"] = "crossing" if crossing else "line"
+        if crossing and R1 and R2:
+            # cross-laid wires touch in separate patches: Hertz point contact of crossed cylinders
+            # (Johnson 1985, ch. 4) under the largest patch force; axes cross at beta_1 + beta_2
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import connected_components
+            from scipy.spatial import cKDTree
+
+            from ropefem.reference.hertz import crossed_cylinders
+
+            on = pk > 0
+            xa, fa = xk[on], (pk * wk)[on]
+            pp = cKDTree(xa).query_pairs(h_bin, output_type="ndarray")
+            g = coo_matrix((np.ones(len(pp)), (pp[:, 0], pp[:, 1])), shape=(xa.shape[0],) * 2) if len(pp) else \
+                coo_matrix((xa.shape[0],) * 2)
+            ncomp, lab = connected_components(g, directed=False)
+            Fp = np.bincount(lab, weights=fa, minlength=ncomp)
+            theta = float(a_.get("lay_angle_rad", 0.0) + b_.get("lay_angle_rad", 0.0))
+            rec.update(line_load_N_per_m=None, line_load_max_N_per_m=None, patches=int(ncomp),
+                       max_patch_force_N=float(Fp.max()), crossing_angle_rad=theta)
+            if theta > 1e-3:
+                pc = crossed_cylinders(float(Fp.max()), R1, R2, theta, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
+                rec.update(hertz_peak_pressure_Pa=pc.peak_pressure_Pa, hertz_semi_axes_m=list(pc.semi_axes_m),
+                           hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
+                # first yield of an elliptical Hertz contact at p0 ~ 1.60 Y for nu = 0.3
+                # (Johnson 1985, ch. 6, axisymmetric case; elliptical contacts are close to it)
+                if pc.peak_pressure_Pa > 1.60 * mat["yield_strength_Pa"]:
+                    flags.append({"where": f"contact {rows.names[0]}/{rows.names[1]}", "quantity": "hertz_peak_pressure_Pa",
+                                  "reason": "crossing-wire Hertz pressure beyond first yield (p0 > 1.60 Y): local "
+                                            "plasticity, linear elasticity not valid there",
+                                  "yield_strength_Pa": mat["yield_strength_Pa"]})
+                    rec["hertz_peak_pressure_Pa"] = None
+            else:
+                rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
+        elif q_mean and R1 and R2:
             hz = line_contact(q_mean, R1, R2, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
             rec.update(hertz_peak_pressure_Pa=hz.peak_pressure_Pa, hertz_half_width_m=hz.half_width_m,
                        hertz_max_von_mises_Pa=hz.max_von_mises_Pa, hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m)
@@ -286,7 +323,7 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     from . import bcs, contact
     from .assembly import body_force_vector, elasticity_matrix
     from .newton import solve_contact
-    from .post import axial_force, quadrature, stresses, von_mises
+    from .post import axial_force, principal, quadrature, stresses, von_mises
     from .solvers import get_solver, rigid_body_modes
 
     say = status if progress else (lambda *_a, **_k: None)
@@ -394,6 +431,7 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     t = time.perf_counter()
     sig = stresses(basis, u, E_elem, nu_elem, 2)
     vm = von_mises(sig)
+    s1 = principal(sig)[..., 0]
     q = quadrature(basis, 2)
     strand_d = float(info.get("strand_diameter_m") or 0.0)
     L = _strand_length(info)
@@ -435,13 +473,18 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         e, k = np.unravel_index(i, vals.shape)
         vmax, loc = float(vm[e, k]), q.x[e, k]
         allmax = float(np.max(np.where(emask[:, None], vm, -np.inf)))
+        p_vals = np.where(keep, s1, -np.inf)
+        ip = int(np.argmax(p_vals))
+        ep, kp = np.unravel_index(ip, p_vals.shape)
         rec = {"id": b["id"], "name": b["name"], "layer": b["layer"], "axial_force_N": F,
-               "max_von_mises_Pa": vmax, "location_m": loc.tolist()}
+               "max_von_mises_Pa": vmax, "location_m": loc.tolist(),
+               "max_principal_Pa": float(s1[ep, kp]), "max_principal_location_m": q.x[ep, kp].tolist()}
         if vmax > ys:
-            flags.append({"where": b["name"], "quantity": "max_von_mises_Pa",
+            flags.append({"where": b["name"], "quantity": "max_von_mises_Pa, max_principal_Pa",
                           "reason": "von Mises above the yield strength: linear elasticity not valid",
                           "yield_strength_Pa": ys, "location_m": loc.tolist()})
             rec["max_von_mises_Pa"] = None
+            rec["max_principal_Pa"] = None
         elif allmax > ys:
             flags.append({"where": f"{b['name']} end zone (within {band:.3g} m of an end)", "quantity": "max_von_mises_Pa",
                           "reason": "von Mises above the yield strength at the clamped/loaded end (boundary-condition "
@@ -489,6 +532,28 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         lo, hi = np.abs(s_v - 0.25 * L) < 0.05 * L, np.abs(s_v - 0.75 * L) < 0.05 * L
         if lo.any() and hi.any():
             out["axial_strain_mid"] = float((ua[hi].mean() - ua[lo].mean()) / (s_v[hi].mean() - s_v[lo].mean()))
+            # twist rates between L/4 and 3L/4 from the mean rotation (e_theta . u)/r about the strand
+            # axis: of the first helical layer's vertices (the strand's unwinding, Costello's tau_s)
+            # and of the core's outer vertices (with frictionless contact the core may turn
+            # differently: normal contact forces through its axis put no torque on it)
+            def _twist(vids, min_frac):
+                X = skm.p[:, vids].T - origin
+                sv = X @ axis
+                rvec = X - np.outer(sv, axis)
+                r = np.linalg.norm(rvec, axis=1)
+                ok = r > min_frac * r.max()
+                et = np.cross(axis, rvec) / np.where(r > 0, r, 1.0)[:, None]
+                phi = np.einsum("ij,ij->i", et, uv[vids]) / np.where(r > 0, r, 1.0)
+                a_, b_ = ok & (np.abs(sv - 0.25 * L) < 0.05 * L), ok & (np.abs(sv - 0.75 * L) < 0.05 * L)
+                if a_.any() and b_.any():
+                    return float((phi[b_].mean() - phi[a_].mean()) / (sv[b_].mean() - sv[a_].mean()))
+                return None
+
+            layer1 = [b["id"] for b in bodies if b["layer"] == 1]
+            if layer1:
+                v1 = np.unique(skm.t[:, np.isin(body_elem, layer1)])
+                out["twist_mid_rad_per_m"] = _twist(v1, 0.0)
+            out["core_twist_mid_rad_per_m"] = _twist(vid, 0.5)
     T["post_s"] = time.perf_counter() - t
     T["total_s"] = time.perf_counter() - t0
     results = _sig(out)

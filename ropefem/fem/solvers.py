@@ -288,7 +288,9 @@ def _csr_levels(ml, smoother) -> None:
 class AMGCGSolver:
     """CG + pyamg smoothed-aggregation V-cycle, 3x3 blocks, rigid-body near-nullspace.
 
-    Options: rtol (1e-8: ||r|| <= rtol ||f||), maxiter (500), max_coarse (1000), blocksize (3),
+    Options: rtol (1e-8: ||r|| <= rtol ||f||), maxiter (500), max_coarse (3000), max_levels (None:
+    2 levels - one aggregation step and a sparse LU of the coarse level - up to
+    ``two_level_max_dofs`` = 400 000 rows, else up to 10 levels), blocksize (3),
     coarse_solver ('splu'), strength, smooth (pyamg specs; default Jacobi prolongation smoothing
     with Gershgorin 'local' weights - no eigenvalue estimate, setup -45 % here), smoother (symmetric Gauss-Seidel on
     CSR levels), reuse (True), rebuild_factor (1.5), stall_window (60), B (near-nullspace,
@@ -297,7 +299,8 @@ class AMGCGSolver:
 
     name = "amg-cg"
 
-    def __init__(self, rtol: float = 1e-8, maxiter: int = 500, max_coarse: int = 1000,
+    def __init__(self, rtol: float = 1e-8, maxiter: int = 500, max_coarse: int = 3000,
+                 max_levels: int | None = None, two_level_max_dofs: int = 400_000,
                  blocksize: int = 3, coarse_solver: str = "splu", strength: Any = ("symmetric", {"theta": 0.0}),
                  smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
                  smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
@@ -308,6 +311,7 @@ class AMGCGSolver:
         self.opts = dict(max_coarse=int(max_coarse), coarse_solver=coarse_solver, strength=strength,
                          smooth=smooth, improve_candidates=improve_candidates)
         self.smoother = smoother
+        self.max_levels, self.two_level_max = max_levels, int(two_level_max_dofs)
         self.blocksize = int(blocksize)
         self.reuse, self.rebuild_factor = bool(reuse), float(rebuild_factor)
         self.stall = (int(stall_window), float(stall_factor), float(div_factor))
@@ -320,8 +324,12 @@ class AMGCGSolver:
         import pyamg
 
         bs = self.blocksize if K.shape[0] % max(self.blocksize, 1) == 0 else 1
+        # the second aggregation step (6 candidates per aggregate, dense coarse graph) coarsened
+        # ~50x here and doubled the CG iterations (P1 124k DOFs: 31 vs 16; p-multigrid at 483k
+        # P2 DOFs: 36 vs 18): stop after one coarsening while the coarse LU stays small
+        levels = self.max_levels or (2 if K.shape[0] <= self.two_level_max else 10)
         try:
-            ml = pyamg.smoothed_aggregation_solver(_as_bsr(K, bs), B=B, **self.opts)
+            ml = pyamg.smoothed_aggregation_solver(_as_bsr(K, bs), B=B, max_levels=levels, **self.opts)
         except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
             raise SolverError(f"{self.name}: hierarchy setup failed: {exc} (singular matrix? unsupported body?)") from exc
         _csr_levels(ml, self.smoother)

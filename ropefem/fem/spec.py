@@ -23,7 +23,7 @@ LOAD = Section({
 }, default={}, doc="loads and supports")
 
 CONTACT = Section({
-    "friction": Bool(default=False, doc="Coulomb friction (regularised stick-slip)"),
+    "friction": Bool(default=False, doc="Coulomb friction: NOT implemented yet, true is refused (frictionless contact)"),
     "mu_wire_wire": Num("", default=0.12, ge=0.0, le=1.0, doc="wire-wire friction coefficient"),
     "mu_wire_sheave": Num("", default=0.25, ge=0.0, le=1.0, doc="wire-sheave friction coefficient"),
     "penalty_factor": Num("", default=10.0, gt=0.0, le=1e4, doc="penalty stiffness = factor x E / h"),
