@@ -413,6 +413,8 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         # global rigid-body modes as near-nullspace (per-body rotation centres were tried: more
         # CG iterations, 86-122 vs 61-110 on the 13k-DOF U&J strand)
         opts["B"] = rigid_body_modes(basis)
+        if order == 2:  # lets 'auto' pick the P2 -> P1 p-multigrid preconditioner (about 2x faster than plain AMG)
+            opts["basis"] = basis
     solver = get_solver(sv["linear_solver"], **opts)
 
     def prog(rec):
