@@ -297,7 +297,7 @@ def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any
 
 
 def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cache: Path,
-                     progress: bool) -> tuple[Path, str, bool]:
+                     progress: bool, warm: dict[str, Any] | None = None) -> tuple[Path, str, bool]:
     """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve."""
     key = solution_key(case, force_N)
     folder = cache / "solutions" / key
@@ -305,7 +305,8 @@ def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cac
     if not hit:
         with file_lock(cache / "locks" / f"solution-{key}.lock"):
             if not (folder / "results.json").is_file():
-                sol = get_stage("solve_case")(case, mesh, axial_force_N=force_N, progress=progress)
+                kw = {"warm": warm} if warm is not None else {}
+                sol = get_stage("solve_case")(case, mesh, axial_force_N=force_N, progress=progress, **kw)
                 with staged(folder) as tmp:
                     sol.write(tmp)
                     if not (tmp / "timings.json").is_file():
@@ -510,9 +511,10 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
         solutions: dict[float, dict[str, Any]] = {}
         solve_t: dict[str, float] = {}
         with _step(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
+            warm: dict[str, Any] = {}  # active set carried from level to level (fewer Newton steps)
             for i, force in enumerate(prep.levels_N):
                 t0 = time.perf_counter()
-                folder, skey, hit = _cached_solution(case, mesh, force, cache, progress)
+                folder, skey, hit = _cached_solution(case, mesh, force, cache, progress, warm)
                 rel = f"solve/level_{i:02d}"
                 _link_tree(folder, tmp / rel)
                 res = json.loads((folder / "results.json").read_text())

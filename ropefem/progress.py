@@ -24,9 +24,9 @@ def set_quiet(flag: bool = True) -> None:
 
 def progress(iterable: Iterable | None = None, total: int | None = None, desc: str = "",
              unit: str = "it", **kw: Any) -> tqdm:
-    """A tqdm bar on stderr, disabled in quiet mode."""
-    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=quiet(), file=sys.stderr,
-                dynamic_ncols=True, leave=False, **kw)
+    """A tqdm bar on stderr, disabled in quiet mode and when stderr is not a terminal."""
+    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=True if quiet() else None,
+                file=sys.stderr, dynamic_ncols=True, leave=False, **kw)
 
 
 def status(message: str) -> None:

@@ -131,7 +131,8 @@ class FakeSolution:
         write_json(out_dir / "timings.json", self.timings)
 
 
-def solve_case(case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True) -> FakeSolution:
+def solve_case(case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True,
+               warm: dict | None = None) -> FakeSolution:
     force = float(axial_force_N if axial_force_N is not None else case["load"]["axial_force_N"])
     fake_dir = os.environ.get("ROPEFEM_FAKE_DIR")
     if fake_dir:

@@ -76,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from ropefem.fem import solve_case
     cache = Path(args.cache) if args.cache else None
     mesh = build_mesh(case, cache_dir=cache, progress=show)
-    solutions = {}
-    for t in levels:
-        solutions[t] = solve_case(case, mesh, axial_force_N=t, progress=show).results
+    solutions, warm = {}, {}
+    for t in sorted(levels):
+        solutions[t] = solve_case(case, mesh, axial_force_N=t, progress=show, warm=warm).results
     report = assess(case, history, solutions, progress=show)
     out = Path(args.out)
     report.write(out)

@@ -66,6 +66,7 @@ class NewtonResult:
     history: list[dict[str, Any]]
     timings: dict[str, float]
     linear_info: list[dict[str, Any]]
+    columns: list[np.ndarray] | None = None   # superposition columns of the last step (warm start)
 
 
 def _dirichlet(K: sp.csr_matrix, fixed: np.ndarray, d: float) -> sp.csr_matrix:
@@ -82,6 +83,7 @@ def _dirichlet(K: sp.csr_matrix, fixed: np.ndarray, d: float) -> sp.csr_matrix:
 
 def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls, solver: Any, *,
                   max_iter: int = 30, rtol: float = 1e-6, init_active_tol_m: float | None = None,
+                  init_active: np.ndarray | None = None, init_columns: list[np.ndarray] | None = None,
                   progress: Callable[[dict], None] | None = None) -> NewtonResult:
     """Solve min 1/2 u.K u - f.u + 1/2 sum w eps max(-g, 0)^2 subject to the controls.
 
@@ -89,6 +91,11 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     start); default 2.5 % of the smallest slave element size of the pairs (measured: 7 / 11 / 13
     Newton iterations on the U&J strand / 1x6-sheave / 1x36 smoke cases, against 7 / 16 / 18 with
     1 % and 15 with 5 %; the converged solution does not depend on it).
+
+    ``init_active`` / ``init_columns`` warm-start the iteration from an earlier solve of the same
+    operator at another load (that result's ``active`` and ``columns``): the superposition columns
+    depend only on the active set, not on the load magnitude, so a load sweep converges in a few
+    iterations instead of restarting from the touching set at every level.
     """
     if init_active_tol_m is None:
         init_active_tol_m = 0.025 * min((p.h_m for p in op.pairs), default=0.0)
@@ -99,12 +106,17 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     free[fixed] = False
     d = float(np.mean(K.diagonal()))
     active = op.g0 <= init_active_tol_m
+    if init_active is not None and len(init_active) == len(active):
+        active = np.asarray(init_active, dtype=bool).copy()
     hist: list[dict[str, Any]] = []
     seen: dict[bytes, int] = {}
     lin_info: list[dict[str, Any]] = []
     t_asm = t_sol = 0.0
     u = np.zeros(n)
     xs_prev: list[np.ndarray | None] = [None] * (1 + sum(k == 'force' for k in ctl.kind))
+    if init_columns is not None and len(init_columns) == len(xs_prev) and all(
+            c is not None and c.shape == (n,) for c in init_columns):
+        xs_prev = [c.copy() for c in init_columns]
     converged = False
     q = np.zeros(len(ctl.modes))
     Q = np.zeros(len(ctl.modes))
@@ -184,4 +196,5 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     return NewtonResult(u=u, amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
                         reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)}, active=active,
                         iterations=it, converged=converged, history=hist,
-                        timings={"assembly_s": t_asm, "solve_s": t_sol}, linear_info=lin_info)
+                        timings={"assembly_s": t_asm, "solve_s": t_sol}, linear_info=lin_info,
+                        columns=xs_prev)

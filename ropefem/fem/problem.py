@@ -312,11 +312,17 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
 
 # --------------------------------------------------------------------------- driver
 
-def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = None, progress: bool = True) -> FieldSolution:
+def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = None, progress: bool = True,
+               warm: dict[str, Any] | None = None) -> FieldSolution:
     """Solve a validated strand case on its ``geometry.StrandMesh`` (see INTERFACES.md).
 
     ``axial_force_N`` overrides ``case['load']['axial_force_N']``.  Raises ``NewtonError`` when the
     contact iteration does not converge and ``SolverError`` when a linear solve fails.
+
+    ``warm``: a dict owned by the caller and shared by the solves of one load sweep on the same
+    mesh and case; each solve leaves its converged active set there and the next one starts from
+    it (see :func:`ropefem.fem.newton.solve_contact`).  The converged answer is the same within
+    the solver tolerances; only the iteration count drops.
     """
     from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector
 
@@ -415,14 +421,24 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         opts["B"] = rigid_body_modes(basis)
         if order == 2:  # lets 'auto' pick the P2 -> P1 p-multigrid preconditioner (about 2x faster than plain AMG)
             opts["basis"] = basis
+        if op.nrows:
+            # penalty contact between 38 bodies ruins AMG convergence: on the coarse 1x36 case
+            # (81 k DOFs, P1) one Newton step took 45 s with AMG-CG and 6 s with SuperLU, so
+            # 'auto' keeps the direct solver up to 150 k DOFs when contact is present
+            opts["direct_max_dofs"] = 150_000
     solver = get_solver(sv["linear_solver"], **opts)
 
     def prog(rec):
         say(f"newton {rec['iteration']}: active {rec['active']} (changed {rec['changed']}), "
             f"residual {rec['residual']:.2e}")
 
+    wkey = (str(getattr(mesh, "msh_path", "")), basis.N, op.nrows)
+    start = warm.get("state") if warm is not None and warm.get("key") == wkey else None
     res = solve_contact(K, f, op, ctl, solver, max_iter=sv["max_newton_iterations"], rtol=sv.get("newton_rtol", 1e-6),
+                        init_active=start[0] if start else None, init_columns=start[1] if start else None,
                         progress=prog)
+    if warm is not None and res.converged:
+        warm["key"], warm["state"] = wkey, (res.active, res.columns)
     T["newton_assembly_s"] = res.timings["assembly_s"]
     T["solve_s"] = res.timings["solve_s"]
     if not res.converged:
