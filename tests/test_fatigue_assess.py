@@ -140,7 +140,7 @@ def test_cli_happy_path_with_stand_in_stages(tmp_path, monkeypatch):
     fe = _linear_fe(load_case(case_path))
     monkeypatch.setattr(geometry, "build_mesh", lambda case, cache_dir=None, progress=True: None, raising=False)
     monkeypatch.setattr(ropefem.fem, "solve_case",
-                        lambda case, mesh, axial_force_N=None, progress=True: SimpleNamespace(results=fe(axial_force_N)),
+                        lambda case, mesh, axial_force_N=None, progress=True, warm=None: SimpleNamespace(results=fe(axial_force_N)),
                         raising=False)
     out = tmp_path / "out"
     assert main(["fatigue", str(case_path), "--out", str(out), "--quiet"]) == 0
