@@ -1,6 +1,6 @@
 """Stage 2: parametric helical strands (straight or over a grooved sheave), meshed with gmsh.
 
-Public API (see ``/work/notes/INTERFACES.md``)::
+Public API (see ``docs/architecture.md``)::
 
     from geometry import build_mesh, StrandMesh, Construction
 """

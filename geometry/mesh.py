@@ -1,6 +1,6 @@
 """Mesh a strand case with gmsh: tetrahedra per wire (and sheave), quality, cache, export.
 
-``build_mesh(case)`` -> :class:`StrandMesh` (see ``/work/notes/INTERFACES.md``).  A mesh is cached
+``build_mesh(case)`` -> :class:`StrandMesh` (see ``docs/architecture.md``).  A mesh is cached
 under ``<cache root>/meshes/<hash>/`` by a content hash of the ``[strand]``, ``[placement]`` and
 ``[mesh]`` tables, so asking again for the same geometry and settings reuses it.
 """
@@ -291,7 +291,7 @@ def _contact_field(model, cons, cl, sg, sizes) -> int:
 
 
 def _groups(model, cons: Construction) -> None:
-    """Physical groups named per INTERFACES.md; tags = body id + 1 (volumes) so order is fixed."""
+    """Physical groups named per docs/architecture.md; tags = body id + 1 (volumes) so order is fixed."""
     import gmsh
 
     tag = 1
@@ -419,7 +419,7 @@ def _write_vtu(path: Path, data: dict[str, Any]) -> None:
 
 
 def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
-    """The content of mesh.json (issue 2 keys plus INTERFACES.md extras)."""
+    """The content of mesh.json (issue 2 keys plus docs/architecture.md extras)."""
     sampled = {c["layer"]: c for c in sampled_layer_clearances(cons, cl)}
     radial = {c["layer"]: c for c in sampled_interlayer_clearances(cons, cl)}
     wires = []

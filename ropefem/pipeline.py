@@ -54,7 +54,7 @@ __all__ = [
     "case_key", "file_lock", "publish_dir", "strip_timings",
 ]
 
-#: stage function -> "module:attribute" (see INTERFACES.md)
+#: stage function -> "module:attribute" (see docs/architecture.md)
 STAGES: dict[str, str] = {
     "load_machine_case": "ropefem.case:load_machine_case",
     "simulate": "dynamics:simulate",

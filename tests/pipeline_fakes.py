@@ -1,6 +1,6 @@
 """Cheap stand-in stages for testing the pipeline/batch machinery (``ROPEFEM_STAGES=pipeline_fakes``).
 
-They follow INTERFACES.md exactly (signatures, attributes, files written) but compute nothing
+They follow docs/architecture.md exactly (signatures, attributes, files written) but compute nothing
 physical: a "strand" of straight cylinders, a uniform axial stress field, a sine load history.
 Knobs (environment, so they reach dask worker processes):
 

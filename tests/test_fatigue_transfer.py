@@ -85,7 +85,7 @@ def test_transfer_with_real_fe_solve():
     T_mid = 22e3
     direct = fem.solve_case(case, mesh, axial_force_N=T_mid, progress=False).results
     for measure in ("max_von_mises_Pa", "axial_force_N", "max_principal_Pa"):
-        assert all(measure in w for w in direct["wires"]), f"FE results lack {measure} (INTERFACES.md)"
+        assert all(measure in w for w in direct["wires"]), f"FE results lack {measure} (docs/architecture.md)"
         got = tr(measure, np.array([T_mid]))[0]
         ref = np.array([w[measure] for w in direct["wires"]])
         assert np.max(np.abs(got / ref - 1)) < 0.02

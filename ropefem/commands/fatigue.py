@@ -44,7 +44,7 @@ def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
 
 
 def _simulate() -> Any:
-    """``dynamics.simulate`` (INTERFACES.md) - the function, even while a submodule shares its name."""
+    """``dynamics.simulate`` (docs/architecture.md) - the function, even while a submodule shares its name."""
     import importlib
     import types
 

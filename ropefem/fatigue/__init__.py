@@ -1,6 +1,6 @@
 """Stage 4: load similitude, load-to-stress transfer, rainflow, S-N, SIF, Paris, rope life.
 
-Public API (INTERFACES.md)::
+Public API (docs/architecture.md)::
 
     load_levels(case, history) -> list[float]                 # model-strand tensions (N) to solve at
     assess(case, history, solutions, progress=True) -> FatigueReport

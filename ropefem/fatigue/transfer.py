@@ -120,7 +120,7 @@ class StressTransfer:
         ok = np.all(np.isfinite(v), axis=0)
         if not ok.any():
             raise ValueError(f"FE results lack '{measure}' (required per wire in FieldSolution.results['wires'], "
-                             "INTERFACES.md)")
+                             "docs/architecture.md)")
         out = np.full((tension_N.size, v.shape[1]), np.nan)     # NaN for wires the FE gave no value
         out[:, ok] = PchipInterpolator(t, v[:, ok], axis=0)(np.clip(tension_N, t[0], t[-1]))
         return out

@@ -314,7 +314,7 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
 
 def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = None, progress: bool = True,
                warm: dict[str, Any] | None = None) -> FieldSolution:
-    """Solve a validated strand case on its ``geometry.StrandMesh`` (see INTERFACES.md).
+    """Solve a validated strand case on its ``geometry.StrandMesh`` (see docs/architecture.md).
 
     ``axial_force_N`` overrides ``case['load']['axial_force_N']``.  Raises ``NewtonError`` when the
     contact iteration does not converge and ``SolverError`` when a linear solve fails.
