@@ -64,13 +64,8 @@ def test_transfer_refuses_extrapolation():
 
 
 def test_transfer_with_real_fe_solve():
-    """The same check against ropefem.fem.solve_case on a small straight 1x6 strand (2 % tolerance).
-
-    Runs once the FE driver exists; skipped only while ``ropefem.fem.solve_case`` is absent.
-    """
+    """The same check against ropefem.fem.solve_case on a small straight 1x6 strand (2 % tolerance)."""
     import ropefem.fem as fem
-    if not hasattr(fem, "solve_case"):
-        pytest.skip("ropefem.fem.solve_case not built yet")
     from geometry import build_mesh
     case = validate(strand_case_spec(), {
         "name": "fatigue-transfer-1x6", "strand": {"construction": "1x6", "core_diameter_m": 0.00394,

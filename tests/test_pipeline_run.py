@@ -106,14 +106,11 @@ def test_quiet_mode_prints_no_progress(fakes, tmp_path, capsys, monkeypatch):
 
 def test_real_stages_deterministic(tmp_path, monkeypatch):
     """Real geometry + FE on the tiny P1 strand, twice with separate caches: identical bytes."""
-    from ropefem.pipeline import StageUnavailable, check_stages
+    from ropefem.pipeline import check_stages
     from ropefem.case import load_case
 
     case = load_case(DATA / "tiny.toml")
-    try:
-        check_stages(case, "solve")
-    except StageUnavailable as exc:
-        pytest.skip(str(exc))
+    check_stages(case, "solve")  # every stage is built: a missing one is a failure, not a skip
     outs = []
     for run in ("a", "b"):
         monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / f"cache-{run}"))
@@ -163,13 +160,10 @@ def test_real_full_pipeline_with_load_history(tmp_path, monkeypatch):
     """Real geometry + FE + fatigue from a loads.csv: every stage's outputs, renders, report;
     run twice with separate caches -> byte-identical results.json."""
     from ropefem.case import load_case
-    from ropefem.pipeline import StageUnavailable, check_stages
+    from ropefem.pipeline import check_stages
 
     case = load_case(DATA / "tiny-csv.toml")
-    try:
-        check_stages(case, "full")
-    except StageUnavailable as exc:
-        pytest.skip(str(exc))
+    check_stages(case, "full")  # every stage is built: a missing one is a failure, not a skip
     blobs = []
     for run in ("a", "b"):
         monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / f"cache-{run}"))

@@ -16,7 +16,7 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -287,10 +287,9 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
                 # first yield of an elliptical Hertz contact at p0 ~ 1.60 Y for nu = 0.3
                 # (Johnson 1985, ch. 6, axisymmetric case; elliptical contacts are close to it)
                 if pc.peak_pressure_Pa > 1.60 * mat["yield_strength_Pa"]:
-                    flags.append({"where": f"contact {rows.names[0]}/{rows.names[1]}", "quantity": "hertz_peak_pressure_Pa",
-                                  "reason": "crossing-wire Hertz pressure beyond first yield (p0 > 1.60 Y): local "
-                                            "plasticity, linear elasticity not valid there",
-                                  "yield_strength_Pa": mat["yield_strength_Pa"]})
+                    flags.append(_plasticity_flag(rows.names, "hertz_peak_pressure_Pa",
+                                                  "crossing-wire Hertz pressure beyond first yield (p0 > 1.60 Y)",
+                                                  mat["yield_strength_Pa"]))
                     rec["hertz_peak_pressure_Pa"] = None
             else:
                 rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
@@ -299,15 +298,20 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
             rec.update(hertz_peak_pressure_Pa=hz.peak_pressure_Pa, hertz_half_width_m=hz.half_width_m,
                        hertz_max_von_mises_Pa=hz.max_von_mises_Pa, hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m)
             if hz.max_von_mises_Pa > mat["yield_strength_Pa"]:
-                flags.append({"where": f"contact {rows.names[0]}/{rows.names[1]}", "quantity": "hertz_max_von_mises_Pa",
-                              "reason": "Hertz subsurface von Mises above the yield strength: local plasticity, "
-                                        "linear elasticity not valid there",
-                              "yield_strength_Pa": mat["yield_strength_Pa"]})
+                flags.append(_plasticity_flag(rows.names, "hertz_max_von_mises_Pa",
+                                              "Hertz subsurface von Mises above the yield strength",
+                                              mat["yield_strength_Pa"]))
                 rec["hertz_max_von_mises_Pa"] = None
         else:
             rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
         out.append(rec)
     return out, flags
+
+
+def _plasticity_flag(names: Sequence[str], quantity: str, what: str, yield_Pa: float) -> dict[str, Any]:
+    """A flag for a contact result withheld because linear elasticity does not hold there."""
+    return {"where": f"contact {names[0]}/{names[1]}", "quantity": quantity,
+            "reason": f"{what}: local plasticity, linear elasticity not valid there", "yield_strength_Pa": yield_Pa}
 
 
 # --------------------------------------------------------------------------- driver
