@@ -511,15 +511,21 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
         solutions: dict[float, dict[str, Any]] = {}
         solve_t: dict[str, float] = {}
         with _step(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
-            warm: dict[str, Any] = {}  # active set carried from level to level (fewer Newton steps)
-            for i, force in enumerate(prep.levels_N):
+            # the active set and the (load-scaled) field are carried from level to level, from
+            # the highest load down: a warm start from a higher load needs fewer Newton steps
+            # than one from a lower load (contact zones shrink rather than grow; on the 81 k-DOF
+            # 1x36, 50 -> 33 kN took 6 steps, 50 -> 75 kN 10, cold 11)
+            warm: dict[str, Any] = {}
+            by_index: dict[int, dict[str, Any]] = {}
+            for i in sorted(range(len(prep.levels_N)), key=lambda j: -(prep.levels_N[j] or 0.0)):
+                force = prep.levels_N[i]
                 t0 = time.perf_counter()
                 folder, skey, hit = _cached_solution(case, mesh, force, cache, progress, warm)
                 rel = f"solve/level_{i:02d}"
                 _link_tree(folder, tmp / rel)
                 res = json.loads((folder / "results.json").read_text())
                 level = _level_summary(res, force, skey, rel)
-                levels.append(level)
+                by_index[i] = level
                 solutions[float(level["axial_force_N"] or 0.0)] = res
                 solve_t[rel] = round(time.perf_counter() - t0, 3)
                 if hit:
@@ -527,6 +533,7 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
                 status(f"    level {i}: F = {level['axial_force_N']:.6g} N, "
                        f"max von Mises {(level['max_von_mises_Pa'] or float('nan')) / 1e6:.1f} MPa"
                        + (" (cached)" if hit else ""))
+            levels = [by_index[i] for i in sorted(by_index)]
         timings["solve_s"], timings["solve_levels_s"] = t.seconds, solve_t
         results["levels"] = levels
         top = max(range(len(levels)), key=lambda j: levels[j]["axial_force_N"] or 0.0)

@@ -100,3 +100,21 @@ def test_facet_dofs_equal_skfem_get_dofs(elem):
     for name in ("z0", "x0"):
         assert np.array_equal(facet_dofs(b, name), np.sort(b.get_dofs(name).all()))
         assert np.array_equal(facet_dofs(b, name), node_dofs(facet_dofs(b, name)))  # whole nodes
+
+
+def test_direct_symmetric_mode_falls_back_to_pivoting():
+    """The direct solver factors SPD systems with diagonal pivots (symmetric ordering); a matrix
+    that needs row exchanges (zero diagonal: [[0, 1], [1, 0]] blocks) must still be solved exactly
+    through the partial-pivoting fallback, and an SPD one must match numpy's dense solve."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(1)
+    A = sp.block_diag([sp.csr_matrix([[0.0, 1.0], [1.0, 0.0]])] * 5).tocsr()
+    b = rng.standard_normal(10)
+    x, info = get_solver("direct").solve(A, b)
+    assert np.allclose(A @ x, b, rtol=0, atol=1e-12)
+    M = rng.standard_normal((30, 30))
+    S = sp.csr_matrix(M @ M.T + 30 * np.eye(30))
+    b = rng.standard_normal(30)
+    x, _ = get_solver("direct").solve(S, b)
+    assert np.allclose(x, np.linalg.solve(S.toarray(), b), rtol=1e-10, atol=1e-12)

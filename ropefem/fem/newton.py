@@ -123,9 +123,11 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     still moving - the previous step changed more than 2 points and more than ``loose_changed`` x
     the active count (default 0) - the linear solves stop at this looser relative residual: they only
     have to predict the next active set (a CG solve to 1e-4 costs about a third of one to 1e-8).
-    A loose solve that needs no iteration at all (the start already meets 1e-4) is repeated at
-    the solver's own tolerance in the same step; convergence is only judged after full-accuracy
-    solves (on the true residual), so the converged answer is the same.
+    A loose solve that needs no iteration at all (the start already meets 1e-4), or whose solution
+    leaves the active set unchanged, is continued at the solver's own tolerance in the same step
+    (same matrix, same active set: one Newton step, solved in two CG phases; this saves the
+    extra step that only confirmed the set at full accuracy); convergence is only judged after
+    full-accuracy solves (on the true residual), so the converged answer is the same.
 
     ``bordered`` (solvers with ``solve_bordered``, i.e. ``contact_solvers.ContactAMGSolver``):
     the force-controlled amplitudes become extra unknowns of ONE CG solve per step instead of one
@@ -197,68 +199,76 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
             m0 = sum((q[k] * ctl.modes[k] for k in range(nm) if q[k] != 0.0), np.zeros(n))
             lifts = [m0] + [ctl.modes[j] for j in fc]
             rhs = [np.where(free, ft - Kt @ m0, 0.0)] + [np.where(free, -(Kt @ ctl.modes[j]), 0.0) for j in fc]
-            t1 = time.perf_counter()
-            xs = []
-            cg_its = []
-            if border:
-                C = np.stack([-rhs[1 + i] for i in range(len(fc))], axis=1)
-                KtM = [Kt @ ctl.modes[j] for j in fc]
-                S = np.array([[ctl.modes[i] @ KtM[jj] for jj in range(len(fc))] for i in fc])
-                R0 = Kt @ m0 - ft
-                bq = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
-                y0 = None
-                if xs_prev[0] is not None and q_prev is not None:
-                    y0 = xs_prev[0] - m0 - sum(q_prev[i] * ctl.modes[j] for i, j in enumerate(fc))
-                    y0[fixed] = 0.0
-                y, qf, info = solver.solve_bordered(KD, C, S, rhs[0], bq, x0=y0, q0=q_prev)
-                if eta != tight and info.get("iterations", 1) == 0:  # already loose-accurate: go tight now
-                    eta = solver.rtol = tight
-                    y, qf, info = solver.solve_bordered(KD, C, S, rhs[0], bq, x0=y, q0=qf)
-                info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
-                lin_info.append(info)
-                cg_its.append(int(info.get("iterations", 1)))
-                q[fc] = qf
-                q_prev = np.asarray(qf, dtype=float).copy()
-                u = m0 + y + sum(q[j] * ctl.modes[j] for j in fc)
-                xs_prev = [u]
-                t2 = time.perf_counter()
-            else:
-                for j, b in enumerate(rhs):
-                    if not np.any(b):
-                        xs.append(lifts[j].copy())
-                        continue
-                    x0 = None if xs_prev[j] is None else xs_prev[j] - lifts[j]
-                    y, info = solver.solve(KD, b, x0=x0)
+            cg_its: list[int] = []
+            # one Newton step = one linear system (this active set); it is solved loosely while
+            # the set moves, and when a loose solution leaves the set unchanged the same system
+            # is solved on to full accuracy here (from that solution) instead of in another step
+            for _tighten in range(2):
+                t1 = time.perf_counter()
+                if border:
+                    C = np.stack([-rhs[1 + i] for i in range(len(fc))], axis=1)
+                    KtM = [Kt @ ctl.modes[j] for j in fc]
+                    S = np.array([[ctl.modes[i] @ KtM[jj] for jj in range(len(fc))] for i in fc])
+                    R0 = Kt @ m0 - ft
+                    bq = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
+                    y0 = None
+                    if xs_prev[0] is not None and q_prev is not None:
+                        y0 = xs_prev[0] - m0 - sum(q_prev[i] * ctl.modes[j] for i, j in enumerate(fc))
+                        y0[fixed] = 0.0
+                    y, qf, info = solver.solve_bordered(KD, C, S, rhs[0], bq, x0=y0, q0=q_prev)
+                    if eta != tight and info.get("iterations", 1) == 0:  # already loose-accurate: go tight now
+                        eta = solver.rtol = tight
+                        y, qf, info = solver.solve_bordered(KD, C, S, rhs[0], bq, x0=y, q0=qf)
                     info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
                     lin_info.append(info)
                     cg_its.append(int(info.get("iterations", 1)))
-                    xs.append(y + lifts[j])
-                xs_prev = xs
-                t2 = time.perf_counter()
-                if fc:
-                    R0 = Kt @ xs[0] - ft
-                    Rk = [Kt @ xs[1 + i] for i in range(len(fc))]
-                    A = np.array([[ctl.modes[j] @ Rk[i] for i in range(len(fc))] for j in fc])
-                    bvec = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
-                    q[fc] = np.linalg.solve(A, bvec)
-                    u = xs[0] + sum(q[j] * xs[1 + i] for i, j in enumerate(fc))
+                    q[fc] = qf
+                    q_prev = np.asarray(qf, dtype=float).copy()
+                    u = m0 + y + sum(q[j] * ctl.modes[j] for j in fc)
+                    xs_prev = [u]
+                    t2 = time.perf_counter()
                 else:
-                    u = xs[0]
-            Rfin = Kt @ u - ft
-            Q = np.array([m @ Rfin for m in ctl.modes])
-            t_asm += t1 - t0
-            t_sol += t2 - t1
-            g = op.gap(u) if op.nrows else np.zeros(0)
-            new = g < 0
-            changed = int(np.count_nonzero(new != active))
-            # equilibrium residual with the new active set on free DOFs
-            Ku = K @ u
-            if op.nrows:  # (K + K_c(new)) u - f - f_c0(new) without forming the summed matrix
-                r = (Ku + op.stiffness(new) @ u - f - op.offset_force(new))[free]
-            else:
-                r = (Ku - f)[free]
-            scale = float(np.linalg.norm(Ku)) + fnorm or 1.0
-            rel = float(np.linalg.norm(r)) / scale
+                    xs = []
+                    for j, b in enumerate(rhs):
+                        if not np.any(b):
+                            xs.append(lifts[j].copy())
+                            continue
+                        x0 = None if xs_prev[j] is None else xs_prev[j] - lifts[j]
+                        y, info = solver.solve(KD, b, x0=x0)
+                        info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
+                        lin_info.append(info)
+                        cg_its.append(int(info.get("iterations", 1)))
+                        xs.append(y + lifts[j])
+                    xs_prev = xs
+                    t2 = time.perf_counter()
+                    if fc:
+                        R0 = Kt @ xs[0] - ft
+                        Rk = [Kt @ xs[1 + i] for i in range(len(fc))]
+                        A = np.array([[ctl.modes[j] @ Rk[i] for i in range(len(fc))] for j in fc])
+                        bvec = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
+                        q[fc] = np.linalg.solve(A, bvec)
+                        u = xs[0] + sum(q[j] * xs[1 + i] for i, j in enumerate(fc))
+                    else:
+                        u = xs[0]
+                Rfin = Kt @ u - ft
+                Q = np.array([m @ Rfin for m in ctl.modes])
+                if _tighten == 0:
+                    t_asm += t1 - t0
+                t_sol += t2 - t1
+                g = op.gap(u) if op.nrows else np.zeros(0)
+                new = g < 0
+                changed = int(np.count_nonzero(new != active))
+                # equilibrium residual with the new active set on free DOFs
+                Ku = K @ u
+                if op.nrows:  # (K + K_c(new)) u - f - f_c0(new) without forming the summed matrix
+                    r = (Ku + op.stiffness(new) @ u - f - op.offset_force(new))[free]
+                else:
+                    r = (Ku - f)[free]
+                scale = float(np.linalg.norm(Ku)) + fnorm or 1.0
+                rel = float(np.linalg.norm(r)) / scale
+                if not (changed == 0 and eta is not None and eta != tight):
+                    break
+                eta = solver.rtol = tight
             rec = {"iteration": it, "active": int(new.sum()), "changed": changed, "residual": rel,
                    "penetration_max_m": float(max(0.0, -g.min())) if g.size else 0.0}
             if eta is not None:

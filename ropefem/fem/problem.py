@@ -11,12 +11,14 @@ Hertz estimate from the FE line load (``ropefem.reference.hertz``) and validity 
 """
 from __future__ import annotations
 
+import json
 import math
 import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from types import SimpleNamespace
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -328,138 +330,58 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     it (see :func:`ropefem.fem.newton.solve_contact`).  The converged answer is the same within
     the solver tolerances; only the iteration count drops.
     """
-    from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector
-
-    from . import bcs, contact
-    from .assembly import body_force_vector, elasticity_matrix
-    from .newton import solve_contact
+    from . import bcs
     from .post import axial_force, principal, quadrature, stresses, von_mises
-    from .solvers import get_solver, rigid_body_modes
 
     say = status if progress else (lambda *_a, **_k: None)
     T: dict[str, float] = {}
     t0 = time.perf_counter()
     ct, sv, ld, mat = case["contact"], case["solver"], case["load"], case["material"]
     info = mesh.info
-    skm = mesh.load_skfem()
-    body_elem, bodies = body_layout(skm)
-    skm, ndup = separate_bodies(skm, body_elem)
-    order = int(sv["order"])
-    basis = Basis(skm, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()), intorder=2)
-    E_elem, nu_elem, rho = _material(case, bodies, body_elem)
-    T["setup_s"] = time.perf_counter() - t0
-    say(f"solve: {len(bodies)} bodies, P{order}, {basis.N} DOFs")
-
-    t = time.perf_counter()
-    K = elasticity_matrix(basis, E_elem, nu_elem)
-    f = np.zeros(basis.N)
-    if ld["gravity"]:
-        f += body_force_vector(basis, rho)
-    T["assembly_s"] = time.perf_counter() - t
-
-    # ---- contact surfaces and pairs
-    t = time.perf_counter()
-    E_w, nu_w = mat["youngs_modulus_Pa"], mat["poisson_ratio"]
-    wires_info = {w["name"]: w for w in info.get("wires", [])}
-    surfaces = []
-    for b in bodies:
-        if b["kind"] == "wire":
-            fac = skm.boundaries.get(f"{b['name']}_lateral")
-            d = wires_info.get(b["name"], {}).get("diameter_m")
-            if fac is not None and len(fac):
-                surfaces.append(contact.Surface(b["name"], b["id"], np.asarray(fac), E_w, nu_w,
-                                                0.5 * d if d else None, "wire"))
-        else:
-            fac = skm.boundaries.get("sheave_groove")
-            rg = (info.get("placement") or {}).get("groove_radius_m")
-            if fac is not None and len(fac):
-                surfaces.append(contact.Surface("sheave_groove", b["id"], np.asarray(fac),
-                                                mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
-                                                -rg if rg else None, "sheave"))
-    all_f = np.concatenate([s.facets for s in surfaces])
-    h = contact._mean_edge(skm, all_f)
-    search = ct.get("search_distance_m") or 0.5 * h
-    nrm, ar = contact.outward_normals(skm, all_f)
-    vn = contact.vertex_normals(skm, all_f, nrm, ar)
-    rigid_sheave = ct.get("sheave", "deformable") == "rigid" and any(b["kind"] == "sheave" for b in bodies)
-    if rigid_sheave:  # the sheave body is held entirely (inert); the wires meet the exact torus groove
-        surfaces = [s_ for s_ in surfaces if s_.kind != "sheave"]
-    pairs = contact.find_pairs(skm, surfaces, search)
-    rows = []
-    if rigid_sheave:
-        pl = info["placement"]
-        groove = contact.RigidGroove(center=tuple(pl["sheave_center_m"]), axis=tuple(pl["sheave_axis"]),
-                                     pitch_radius_m=float(pl.get("groove_centre_radius_m") or pl["pitch_radius_m"]),
-                                     groove_radius_m=float(pl["groove_radius_m"]))
-        for s_ in surfaces:
-            r = contact.build_rigid(skm, basis, s_, groove, search_m=search, penalty_factor=ct["penalty_factor"],
-                                    order=order, curvature=ct.get("curvature_correction", True), vn=vn,
-                                    name="rigid_groove")
-            if r is not None:
-                r.surfaces = (s_, contact.Surface("rigid_groove", -1, np.zeros(0, dtype=np.int64),
-                                                  mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
-                                                  -float(pl["groove_radius_m"]), "sheave"))
-                rows.append(r)
-    for i, j in pairs:
-        r = contact.build_pair(skm, basis, surfaces[i], surfaces[j], search_m=search,
-                               penalty_factor=ct["penalty_factor"], order=order, curvature=ct.get("curvature_correction", True),
-                               vn=vn)
-        if r is not None:
-            rows.append(r)
-    op = contact.assemble_operator(rows, basis.N)
-    T["contact_search_s"] = time.perf_counter() - t
-    say(f"solve: {len(op.pairs)} contact pairs, {op.nrows} contact points, search distance {search * 1e3:.3g} mm")
-    fric = None
-    if ct.get("friction"):
-        # Coulomb friction (ropefem.fem.friction): tangential rows on the same contact points, mu per
-        # pair kind, load in increments; its driver has solve_contact's signature and replaces it
-        # below (the linear-solver choice is then ignored: the frictional tangent is unsymmetric, SuperLU)
-        from .friction import build_friction, frictional_driver, mu_per_row
-
-        fric = build_friction(op, mu_per_row(op, ct["mu_wire_wire"], ct["mu_wire_sheave"]),
-                              tangential_penalty_factor=ct.get("tangential_penalty_ratio", 1.0),
-                              ref=-np.asarray(info["ends"]["end0"]["axis"], float))
-        solve_contact = frictional_driver(fric, int(ct.get("friction_load_steps", 4)))  # noqa: F811
-        say(f"solve: Coulomb friction, {ct.get('friction_load_steps', 4)} load increments, direct solver")
-
+    # the load-independent part (mesh, K, contact operator, solver) is shared by the levels of a
+    # sweep: 19 s of setup, assembly and contact search per level on the 1.1 M-DOF 1x36
+    pkey = (str(getattr(mesh, "msh_path", "")), json.dumps({k: case[k] for k in ("contact", "solver", "material")},
+                                                           sort_keys=True, default=str), bool(ld["gravity"]))
+    cached = warm.get("prepared") if warm is not None else None
+    if cached is not None and cached[0] == pkey:
+        pp = cached[1]
+        T.update({"setup_s": 0.0, "assembly_s": 0.0, "contact_search_s": 0.0, "reused_from_previous_level": 1.0})
+        say("solve: mesh, stiffness, contact operator and solver reused from the previous level")
+    else:
+        pp = _prepare_problem(case, mesh, say, T)
+        if warm is not None:
+            warm["prepared"] = (pkey, pp)
+    skm, body_elem, bodies, ndup, order, basis = pp.skm, pp.body_elem, pp.bodies, pp.ndup, pp.order, pp.basis
+    E_elem, nu_elem, K, f, h, search, pairs, op = pp.E_elem, pp.nu_elem, pp.K, pp.f, pp.h, pp.search, pp.pairs, pp.op
+    fric, solve_contact, solver, newton_kw = pp.fric, pp.solve_contact, pp.solver, pp.newton_kw
     # ---- supports, loads, Newton
     ctl, bc_meta = bcs.strand_controls(basis, info, ld, axial_force_N)
-    if rigid_sheave:
+    if pp.rigid_sheave:
         sheave_id = [b["id"] for b in bodies if b["kind"] == "sheave"][0]
         sd = np.unique(basis.element_dofs[:, body_elem == sheave_id])
         ctl.fixed = np.unique(np.concatenate([ctl.fixed, sd]))
-    opts: dict[str, Any] = {"rtol": sv["rtol"]}
-    newton_kw: dict[str, Any] = {}
-    if sv["linear_solver"] != "direct":
-        # global rigid-body modes as near-nullspace (per-body rotation centres were tried: more
-        # CG iterations, 86-122 vs 61-110 on the 13k-DOF U&J strand)
-        opts["B"] = rigid_body_modes(basis)
-        if order == 2:  # lets 'auto' pick the P2 -> P1 p-multigrid preconditioner (about 2x faster than plain AMG)
-            opts["basis"] = basis
-    if op.nrows and fric is None and sv["linear_solver"] in ("auto", "contact-amg") \
-            and (sv["linear_solver"] == "contact-amg" or basis.N > 60_000):
-        # penalty contact between many bodies: plain SA aggregates straddle the wires and CG
-        # stalls (143 vs 15 iterations on the coarse 1x36); aggregate body by body instead
-        # (ropefem.fem.contact_solvers, docs/fem-contact.md "Contact solver at scale")
-        from .contact_solvers import ContactAMGSolver, node_bodies
-
-        solver = ContactAMGSolver(node_body=node_bodies(skm.t, body_elem, skm.p.shape[1]), **opts)
-        newton_kw = {"loose_rtol": 1e-4, "bordered": True}
-    else:
-        solver = get_solver(sv["linear_solver"], **opts)
     from ropefem.progress import NewtonBar
 
     prog = NewtonBar(sv["max_newton_iterations"], enabled=progress)
     wkey = (str(getattr(mesh, "msh_path", "")), basis.N, op.nrows)
     start = warm.get("state") if warm is not None and warm.get("key") == wkey else None
+    # the load magnitude of this solve: a warm start's field is scaled by the ratio (linear
+    # predictor; measured on the 81 k-DOF 1x36 going 50 -> 33 kN: 6 Newton steps either way, CG
+    # work -28 %)
+    load = axial_force_N if axial_force_N is not None else (ld["axial_force_N"] if ld["axial_force_N"] is not None
+                                                              else ld["axial_displacement_m"])
+    cols = None
+    if start:
+        ratio = float(load) / start[2] if load and start[2] else 1.0
+        cols = [None if c is None else c * ratio for c in start[1]] if start[1] else None
     try:
         res = solve_contact(K, f, op, ctl, solver, max_iter=sv["max_newton_iterations"],
                             rtol=sv.get("newton_rtol", 1e-6), init_active=start[0] if start else None,
-                            init_columns=start[1] if start else None, progress=prog, **newton_kw)
+                            init_columns=cols, progress=prog, **newton_kw)
     finally:
         prog.close()
     if warm is not None and res.converged:
-        warm["key"], warm["state"] = wkey, (res.active, res.columns)
+        warm["key"], warm["state"] = wkey, (res.active, res.columns, float(load or 0.0))
     T["newton_assembly_s"] = res.timings["assembly_s"]
     T["solve_s"] = res.timings["solve_s"]
     T["linear_solves"] = len(res.linear_info)
@@ -622,3 +544,123 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     return FieldSolution(results=results, timings={k: round(v, 3) for k, v in T.items()}, basis=basis, u=u,
                          body_elem=body_elem, E_elem=E_elem, nu_elem=nu_elem, layer_elem=layer_of[body_elem],
                          contact=op, sigma=sig)
+
+
+def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T: dict[str, float]) -> SimpleNamespace:
+    """Everything of a solve that does not depend on the load magnitude: the bodies, the basis,
+    K and the load vector of gravity, the contact operator (and friction rows), the linear solver.
+    ``solve_case`` keeps it in its ``warm`` dict, so the levels of a load sweep reuse it."""
+    from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector
+
+    from . import contact
+    from .assembly import body_force_vector, elasticity_matrix
+    from .newton import solve_contact
+    from .solvers import get_solver, rigid_body_modes
+
+    t0 = time.perf_counter()
+    ct, sv, ld, mat = case["contact"], case["solver"], case["load"], case["material"]
+    info = mesh.info
+    skm = mesh.load_skfem()
+    body_elem, bodies = body_layout(skm)
+    skm, ndup = separate_bodies(skm, body_elem)
+    order = int(sv["order"])
+    basis = Basis(skm, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()), intorder=2)
+    E_elem, nu_elem, rho = _material(case, bodies, body_elem)
+    T["setup_s"] = time.perf_counter() - t0
+    say(f"solve: {len(bodies)} bodies, P{order}, {basis.N} DOFs")
+
+    t = time.perf_counter()
+    K = elasticity_matrix(basis, E_elem, nu_elem)
+    f = np.zeros(basis.N)
+    if ld["gravity"]:
+        f += body_force_vector(basis, rho)
+    T["assembly_s"] = time.perf_counter() - t
+
+    # ---- contact surfaces and pairs
+    t = time.perf_counter()
+    E_w, nu_w = mat["youngs_modulus_Pa"], mat["poisson_ratio"]
+    wires_info = {w["name"]: w for w in info.get("wires", [])}
+    surfaces = []
+    for b in bodies:
+        if b["kind"] == "wire":
+            fac = skm.boundaries.get(f"{b['name']}_lateral")
+            d = wires_info.get(b["name"], {}).get("diameter_m")
+            if fac is not None and len(fac):
+                surfaces.append(contact.Surface(b["name"], b["id"], np.asarray(fac), E_w, nu_w,
+                                                0.5 * d if d else None, "wire"))
+        else:
+            fac = skm.boundaries.get("sheave_groove")
+            rg = (info.get("placement") or {}).get("groove_radius_m")
+            if fac is not None and len(fac):
+                surfaces.append(contact.Surface("sheave_groove", b["id"], np.asarray(fac),
+                                                mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
+                                                -rg if rg else None, "sheave"))
+    all_f = np.concatenate([s.facets for s in surfaces])
+    h = contact._mean_edge(skm, all_f)
+    search = ct.get("search_distance_m") or 0.5 * h
+    nrm, ar = contact.outward_normals(skm, all_f)
+    vn = contact.vertex_normals(skm, all_f, nrm, ar)
+    rigid_sheave = ct.get("sheave", "deformable") == "rigid" and any(b["kind"] == "sheave" for b in bodies)
+    if rigid_sheave:  # the sheave body is held entirely (inert); the wires meet the exact torus groove
+        surfaces = [s_ for s_ in surfaces if s_.kind != "sheave"]
+    pairs = contact.find_pairs(skm, surfaces, search)
+    rows = []
+    if rigid_sheave:
+        pl = info["placement"]
+        groove = contact.RigidGroove(center=tuple(pl["sheave_center_m"]), axis=tuple(pl["sheave_axis"]),
+                                     pitch_radius_m=float(pl.get("groove_centre_radius_m") or pl["pitch_radius_m"]),
+                                     groove_radius_m=float(pl["groove_radius_m"]))
+        for s_ in surfaces:
+            r = contact.build_rigid(skm, basis, s_, groove, search_m=search, penalty_factor=ct["penalty_factor"],
+                                    order=order, curvature=ct.get("curvature_correction", True), vn=vn,
+                                    name="rigid_groove")
+            if r is not None:
+                r.surfaces = (s_, contact.Surface("rigid_groove", -1, np.zeros(0, dtype=np.int64),
+                                                  mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
+                                                  -float(pl["groove_radius_m"]), "sheave"))
+                rows.append(r)
+    for i, j in pairs:
+        r = contact.build_pair(skm, basis, surfaces[i], surfaces[j], search_m=search,
+                               penalty_factor=ct["penalty_factor"], order=order, curvature=ct.get("curvature_correction", True),
+                               vn=vn)
+        if r is not None:
+            rows.append(r)
+    op = contact.assemble_operator(rows, basis.N)
+    T["contact_search_s"] = time.perf_counter() - t
+    say(f"solve: {len(op.pairs)} contact pairs, {op.nrows} contact points, search distance {search * 1e3:.3g} mm")
+    fric = None
+    if ct.get("friction"):
+        # Coulomb friction (ropefem.fem.friction): tangential rows on the same contact points, mu per
+        # pair kind, load in increments; its driver has solve_contact's signature and replaces it
+        # below (the linear-solver choice is then ignored: the frictional tangent is unsymmetric, SuperLU)
+        from .friction import build_friction, frictional_driver, mu_per_row
+
+        fric = build_friction(op, mu_per_row(op, ct["mu_wire_wire"], ct["mu_wire_sheave"]),
+                              tangential_penalty_factor=ct.get("tangential_penalty_ratio", 1.0),
+                              ref=-np.asarray(info["ends"]["end0"]["axis"], float))
+        solve_contact = frictional_driver(fric, int(ct.get("friction_load_steps", 4)))  # noqa: F811
+        say(f"solve: Coulomb friction, {ct.get('friction_load_steps', 4)} load increments, direct solver")
+
+    opts: dict[str, Any] = {"rtol": sv["rtol"]}
+    newton_kw: dict[str, Any] = {}
+    if sv["linear_solver"] != "direct":
+        # global rigid-body modes as near-nullspace (per-body rotation centres were tried: more
+        # CG iterations, 86-122 vs 61-110 on the 13k-DOF U&J strand)
+        opts["B"] = rigid_body_modes(basis)
+        if order == 2:  # lets 'auto' pick the P2 -> P1 p-multigrid preconditioner (about 2x faster than plain AMG)
+            opts["basis"] = basis
+    if op.nrows and fric is None and sv["linear_solver"] in ("auto", "contact-amg") \
+            and (sv["linear_solver"] == "contact-amg" or basis.N > 60_000):
+        # penalty contact between many bodies: plain SA aggregates straddle the wires and CG
+        # stalls (143 vs 15 iterations on the coarse 1x36); aggregate body by body instead
+        # (ropefem.fem.contact_solvers, docs/fem-contact.md "Contact solver at scale")
+        from .contact_solvers import ContactAMGSolver, node_bodies
+
+        solver = ContactAMGSolver(node_body=node_bodies(skm.t, body_elem, skm.p.shape[1]), **opts)
+        newton_kw = {"loose_rtol": 1e-4, "bordered": True}
+    else:
+        solver = get_solver(sv["linear_solver"], **opts)
+    return SimpleNamespace(skm=skm, body_elem=body_elem, bodies=bodies, ndup=ndup, order=order, basis=basis,
+                           E_elem=E_elem, nu_elem=nu_elem, K=K, f=f, h=h, search=search, pairs=pairs, op=op,
+                           fric=fric, solve_contact=solve_contact, rigid_sheave=rigid_sheave, solver=solver,
+                           newton_kw=newton_kw)
