@@ -226,7 +226,7 @@ def run(out_dir: Path) -> dict:
         raise SystemExit(f"ROPEFEM_BENCH_BATCH: unknown batch {unknown}; choose from {sorted(BATCHES)}")
     res: dict[str, Any] = {}
     for i, kind in enumerate(kinds):
-        res[f"speedup_8_cases_2_workers_{kind}"] = r = bench_speedup(out_dir, kind, default_env_serial=i == 0)
+        res[f"speedup_8_cases_2_workers_{kind}"] = r = bench_speedup(out_dir, kind, default_env_serial=i == 0 and kind == "small")
         print(_summary_line(kind, r), file=sys.stderr, flush=True)
     if os.environ.get("ROPEFEM_BENCH_CASE_1X36", "") not in ("", "0"):
         res["case_1x36"] = bench_case_1x36(out_dir)

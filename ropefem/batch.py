@@ -41,12 +41,13 @@ import re
 import shutil
 import socket
 import sys
+import threading
 import time
 import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from .case import read_toml, strand_case_spec
 from .io import atomic_path, write_json, write_text
@@ -521,10 +522,24 @@ def dask_setup(worker: Any = None) -> None:
     ``$ROPEFEM_PRELOAD_STAGES`` so the first case does not pay for the imports.  Never fails."""
     from .pipeline import get_stage
 
-    for name in filter(None, os.environ.get("ROPEFEM_PRELOAD_STAGES", "").split(",")):
+    names = list(filter(None, os.environ.get("ROPEFEM_PRELOAD_STAGES", "").split(",")))
+    for name in names:
         try:
             get_stage(name)
         except Exception:  # noqa: BLE001 - the case itself reports a missing stage
+            pass
+    if "solve_case" in names:
+        # the FE stage's lazy imports and numba kernel loads (~0.9 s of a first case), done
+        # while the client still builds the meshes (the workers wait for them anyway). Measured,
+        # 8 x 18 s cases: the first case of each worker then costs what the others do and the
+        # cases start no later; with 8 x 6 s cases (mesh ready sooner) it is about neutral. A
+        # background thread instead was slower in the one run tried: the workers took their
+        # first case 0.9 s later (the warm-up holds the GIL while the worker registers).
+        try:
+            from .fem.warmup import warm_up
+
+            warm_up()
+        except Exception:  # noqa: BLE001 - an optimisation only
             pass
 
 
@@ -605,10 +620,22 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
                         _close(*starting.result())
                     raise
                 client, cluster = starting.result()
+    closing: list[threading.Thread] = []
+
+    def close_early() -> None:
+        # every case is on disk: stop the cluster while the summary is written (~0.5 s)
+        th = threading.Thread(target=_close, args=(client, cluster), name="ropefem-close", daemon=True)
+        th.start()
+        closing.append(th)
+
     try:
-        return _run_batch(batch, out_root, cache, client, workers, t0)
+        return _run_batch(batch, out_root, cache, client, workers, t0,
+                          on_cases_done=close_early if client is not None else None)
     finally:
-        _close(client, cluster)
+        if closing:
+            closing[0].join()
+        else:
+            _close(client, cluster)
 
 
 def _close(client: Any, cluster: Any) -> None:
@@ -692,7 +719,8 @@ def _prebuild_one(case: dict[str, Any], stages: str, cache: str, progress: bool)
     _cached_mesh(case, Path(cache), progress)
 
 
-def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: int, t0: float) -> "BatchResult":
+def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: int, t0: float,
+               on_cases_done: Callable[[], None] | None = None) -> "BatchResult":
     from .progress import progress as bar
     from .progress import status as say
 
@@ -763,6 +791,9 @@ def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: 
                         record(cid, res, None)
                     fut.release()   # its result is on disk: a later worker loss must not recompute it
                     pbar.update(1)
+                del futs
+        if on_cases_done is not None:
+            on_cases_done()
         csv_path, plots = write_summary(batch, out_root)
     final = case_status(out_root, batch.ids)
     return BatchResult(status=final, ran=ran, skipped=skipped, failed=failed, summary_csv=csv_path,
