@@ -6,11 +6,20 @@ Invalid input (a :class:`~ropefem.schema.CaseError`) prints one line and exits w
 """
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
+import os
 
-from .schema import CaseError
+# Set before numpy/scipy load: ropefem's parallelism is its own compiled kernels (ROPEFEM_THREADS)
+# and its batch processes; BLAS/OpenMP threads spinning beside them made a P2 contact solve 12 %
+# slower (65.1 s against 58.2 s at 266 k DOFs, 2 cores) and `make case-1x36` 25 % slower. A value
+# the user has set is kept.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
+
+from .schema import CaseError  # noqa: E402
 
 #: name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
