@@ -10,8 +10,8 @@ import os
 
 # Set before numpy/scipy load: ropefem's parallelism is its own compiled kernels (ROPEFEM_THREADS)
 # and its batch processes; BLAS/OpenMP threads spinning beside them made a P2 contact solve 12 %
-# slower (65.1 s against 58.2 s at 266 k DOFs, 2 cores) and `make case-1x36` 25 % slower. A value
-# the user has set is kept.
+# slower (65.1 s against 58.2 s at 266 k DOFs, 2 cores); `make case-1x36` took 9.2 min instead of
+# 8.0 (839 against 596 CPU s). A value the user has set is kept.
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
