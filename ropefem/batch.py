@@ -274,8 +274,15 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     task_t0 = time.time()
     out_root = Path(task["out_root"])
     final = out_root / "cases" / task["id"]
+    # the accounting of the run that produced the results: dask re-runs a finished task whose
+    # result was still on a worker that then died (before the client fetched it); the re-run
+    # finds the case on disk and reports that run's accounting, not a second one
+    accounting = out_root / ".accounting" / f"{task['id']}.json"
     if (final / "results.json").is_file():
-        return {"id": task["id"], "skipped": True, "time_s": 0.0}
+        try:
+            return json.loads(accounting.read_text())
+        except (OSError, ValueError):
+            return {"id": task["id"], "skipped": True, "time_s": 0.0}
     _manifest_append(out_root / "manifest.jsonl", {"event": "start", "id": task["id"], "pid": os.getpid(),
                                                    "host": socket.gethostname(), "t": time.time()})
     t0, r0 = time.perf_counter(), _usage()
@@ -286,9 +293,11 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     # a small dict: the results are on disk, only the accounting travels back to the client
     stage_s = {k: round(v, 3) for k, v in res.timings.items()
                if k.endswith("_s") and isinstance(v, (int, float)) and not isinstance(v, bool)}
-    return {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "cpu_s": use["cpu_s"],
-            "usage": use, "stage_s": stage_s, "pid": os.getpid(), "host": socket.gethostname(),
-            "t_start": task_t0, "t_end": time.time()}
+    rec = {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "cpu_s": use["cpu_s"],
+           "usage": use, "stage_s": stage_s, "pid": os.getpid(), "host": socket.gethostname(),
+           "t_start": task_t0, "t_end": time.time()}
+    write_json(accounting, rec)
+    return rec
 
 
 def _usage() -> dict[str, float]:
