@@ -203,14 +203,15 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
             # one Newton step = one linear system (this active set); it is solved loosely while
             # the set moves, and when a loose solution leaves the set unchanged the same system
             # is solved on to full accuracy here (from that solution) instead of in another step
+            if border:  # the bordered system's extra rows and columns (fixed within the step)
+                C = np.stack([-rhs[1 + i] for i in range(len(fc))], axis=1)
+                KtM = [Kt @ ctl.modes[j] for j in fc]
+                S = np.array([[ctl.modes[i] @ KtM[jj] for jj in range(len(fc))] for i in fc])
+                R0 = Kt @ m0 - ft
+                bq = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
             for _tighten in range(2):
                 t1 = time.perf_counter()
                 if border:
-                    C = np.stack([-rhs[1 + i] for i in range(len(fc))], axis=1)
-                    KtM = [Kt @ ctl.modes[j] for j in fc]
-                    S = np.array([[ctl.modes[i] @ KtM[jj] for jj in range(len(fc))] for i in fc])
-                    R0 = Kt @ m0 - ft
-                    bq = np.array([ctl.value[j] - ctl.modes[j] @ R0 for j in fc])
                     y0 = None
                     if xs_prev[0] is not None and q_prev is not None:
                         y0 = xs_prev[0] - m0 - sum(q_prev[i] * ctl.modes[j] for i, j in enumerate(fc))
