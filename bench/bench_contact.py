@@ -30,18 +30,14 @@ def _hertz() -> dict:
     from ropefem.fem.contact import Surface, assemble_operator, build_pair
     from ropefem.fem.newton import Controls, solve_contact
     from ropefem.fem.solvers import get_solver
-    from ropefem.fem.testing import classify_boundary, hertz_cylinders_mesh
+    from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
     from ropefem.reference.hertz import line_contact
 
     R, E, nu, T, b_t, gap = 10e-3, 200e9, 0.3, 0.05e-3, 0.2e-3, 1e-9
     P = np.pi * E / (2 * (1 - nu ** 2)) * b_t ** 2 / (4 * R / 2)
     t0 = time.perf_counter()
     m = hertz_cylinders_mesh(R, T, b_t / 8, 1e-3, 2 * b_t, 0.25, gap_m=gap)
-    tol = 1e-9
-    bd = classify_boundary(m, {"ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol),
-                               "sym": lambda x, y, z: abs(x) < tol, "bflat": lambda x, y, z: abs(y + R) < tol,
-                               "tflat": lambda x, y, z: abs(y - R - gap) < tol, "bcurv": lambda x, y, z: y < 0,
-                               "tcurv": lambda x, y, z: y > 0})
+    bd = hertz_boundaries(m, R, T, gap)
     basis = Basis(m, ElementVector(ElementTetP2()))
     t1 = time.perf_counter()
     K = elasticity_matrix(basis, E, nu)

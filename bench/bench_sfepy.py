@@ -109,20 +109,14 @@ def run_ours(h_fine: float, order: int = 2) -> dict:
     from ropefem.fem.contact import Surface, assemble_operator, build_pair
     from ropefem.fem.newton import Controls, solve_contact
     from ropefem.fem.solvers import get_solver
-    from ropefem.fem.testing import classify_boundary, hertz_cylinders_mesh
+    from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
 
     t = {}
     t0 = time.perf_counter()
     m = hertz_cylinders_mesh(R, T, h_fine, 1e-3, 2 * B_TARGET, 0.25, gap_m=GAP)
     t["mesh_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    tol = 1e-9
-    bd = classify_boundary(m, {
-        "ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol),
-        "sym": lambda x, y, z: abs(x) < tol,
-        "bflat": lambda x, y, z: abs(y + R) < tol,
-        "tflat": lambda x, y, z: abs(y - R - GAP) < tol,
-        "bcurv": lambda x, y, z: y < 0, "tcurv": lambda x, y, z: y > 0})
+    bd = hertz_boundaries(m, R, T, GAP)
     basis = Basis(m, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()))
     K = elasticity_matrix(basis, E, NU)
     t["assembly_s"] = time.perf_counter() - t1

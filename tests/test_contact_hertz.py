@@ -11,7 +11,7 @@ from ropefem.fem.assembly import elasticity_matrix
 from ropefem.fem.contact import Surface, assemble_operator, build_pair
 from ropefem.fem.newton import Controls, solve_contact
 from ropefem.fem.solvers import get_solver
-from ropefem.fem.testing import classify_boundary, hertz_cylinders_mesh
+from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
 from ropefem.reference.hertz import line_contact
 
 R, E, NU, T = 10e-3, 200e9, 0.3, 0.05e-3
@@ -24,13 +24,7 @@ def hertz_solution():
     Es = E / (2 * (1 - NU ** 2))
     P = np.pi * Es * B_TARGET ** 2 / (4 * (R / 2))          # line load (N/m) giving b = B_TARGET
     m = hertz_cylinders_mesh(R, T, B_TARGET / 8, 1e-3, 2 * B_TARGET, 0.25, gap_m=GAP)
-    tol = 1e-9
-    bd = classify_boundary(m, {
-        "ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol),
-        "sym": lambda x, y, z: abs(x) < tol,
-        "bflat": lambda x, y, z: abs(y + R) < tol,
-        "tflat": lambda x, y, z: abs(y - R - GAP) < tol,
-        "bcurv": lambda x, y, z: y < 0, "tcurv": lambda x, y, z: y > 0})
+    bd = hertz_boundaries(m, R, T, GAP)
     basis = Basis(m, ElementVector(ElementTetP2()))
     K = elasticity_matrix(basis, E, NU)
     top = Surface("top", 1, bd["tcurv"], E, NU, R)

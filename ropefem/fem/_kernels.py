@@ -83,6 +83,45 @@ def _node_elements(T, ns):
     return cnt, out
 
 
+@njit(inline="always")
+def _add_unique(buf, m, mark, tag, c):
+    """Append ``c`` to ``buf[:m]`` unless ``mark[c] == tag`` (then mark it); ``buf`` doubles when
+    full. Returns the (possibly new) buffer and its length."""
+    if mark[c] != tag:
+        mark[c] = tag
+        if m == buf.shape[0]:
+            grown = np.empty(2 * m, buf.dtype)
+            grown[:m] = buf
+            buf = grown
+        buf[m] = c
+        m += 1
+    return buf, m
+
+
+@njit(inline="always")
+def _sort_prefix(buf, m):
+    """Insertion sort of ``buf[:m]`` in place (rows hold tens of entries)."""
+    for i in range(1, m):
+        v = buf[i]
+        j = i - 1
+        while j >= 0 and buf[j] > v:
+            buf[j + 1] = buf[j]
+            j -= 1
+        buf[j + 1] = v
+
+
+@njit(inline="always")
+def _open_block_row(buf, m, o0, bind, slot, blocks):
+    """Block row starting at ``o0``: columns ``buf[:m]`` (sorted), ``slot`` maps a column to its
+    position, the blocks start at zero."""
+    for i in range(m):
+        bind[o0 + i] = buf[i]
+        slot[buf[i]] = o0 + i
+        for a in range(3):
+            for b in range(3):
+                blocks[o0 + i, a, b] = 0.0
+
+
 @njit(parallel=True, **_opts)
 def _graph_rows(T, ns, nptr, nel, nchunk, count_only, indptr, indices, rowlen):
     """Per node r: the sorted distinct nodes sharing an element with r (two-pass CSR build)."""
@@ -97,25 +136,11 @@ def _graph_rows(T, ns, nptr, nel, nchunk, count_only, indptr, indices, rowlen):
                 e = nel[q]
                 for b in range(nb):
                     c = T[e, b]
-                    if mark[c] != r:
-                        mark[c] = r
-                        if m == buf.shape[0]:
-                            nbuf = np.empty(2 * m, np.int32)
-                            nbuf[:m] = buf
-                            buf = nbuf
-                        buf[m] = c
-                        m += 1
+                    buf, m = _add_unique(buf, m, mark, r, c)
             if count_only:
                 rowlen[r] = m
             else:
-                # insertion sort (rows hold ~15-30 nodes)
-                for i in range(1, m):
-                    v = buf[i]
-                    j = i - 1
-                    while j >= 0 and buf[j] > v:
-                        buf[j + 1] = buf[j]
-                        j -= 1
-                    buf[j + 1] = v
+                _sort_prefix(buf, m)   # rows hold ~15-30 nodes
                 s = indptr[r]
                 for i in range(m):
                     indices[s + i] = buf[i]
@@ -544,32 +569,12 @@ def _galerkin(kptr, kind, kblk, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, sta
                 for k in range(kptr[r], kptr[r + 1]):
                     c = kind[k]
                     for s in range(p_ptr[c], p_ptr[c + 1]):
-                        W = p_idx[s]
-                        if mark[W] != V:
-                            mark[W] = V
-                            if m == buf.shape[0]:
-                                nb_ = np.empty(2 * m, np.int64)
-                                nb_[:m] = buf
-                                buf = nb_
-                            buf[m] = W
-                            m += 1
+                        buf, m = _add_unique(buf, m, mark, V, p_idx[s])
             if count_only:
                 bptr[V + 1] = m
                 continue
-            for i in range(1, m):
-                v = buf[i]
-                j = i - 1
-                while j >= 0 and buf[j] > v:
-                    buf[j + 1] = buf[j]
-                    j -= 1
-                buf[j + 1] = v
-            o0 = bptr[V]
-            for i in range(m):
-                bind[o0 + i] = buf[i]
-                slot[buf[i]] = o0 + i
-                for a in range(3):
-                    for b in range(3):
-                        blocks[o0 + i, a, b] = 0.0
+            _sort_prefix(buf, m)
+            _open_block_row(buf, m, bptr[V], bind, slot, blocks)
             for q in range(pt_ptr[V], pt_ptr[V + 1]):
                 r = pt_idx[q]
                 wr = pt_w[q]
@@ -600,32 +605,12 @@ def _galerkin_csr(kptr, kind, kdat, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv,
                 for k in range(0, n, 3):
                     c = kind[a0 + k] // 3
                     for s in range(p_ptr[c], p_ptr[c + 1]):
-                        W = p_idx[s]
-                        if mark[W] != V:
-                            mark[W] = V
-                            if m == buf.shape[0]:
-                                nb_ = np.empty(2 * m, np.int64)
-                                nb_[:m] = buf
-                                buf = nb_
-                            buf[m] = W
-                            m += 1
+                        buf, m = _add_unique(buf, m, mark, V, p_idx[s])
             if count_only:
                 bptr[V + 1] = m
                 continue
-            for i in range(1, m):
-                v = buf[i]
-                j = i - 1
-                while j >= 0 and buf[j] > v:
-                    buf[j + 1] = buf[j]
-                    j -= 1
-                buf[j + 1] = v
-            o0 = bptr[V]
-            for i in range(m):
-                bind[o0 + i] = buf[i]
-                slot[buf[i]] = o0 + i
-                for a in range(3):
-                    for b in range(3):
-                        blocks[o0 + i, a, b] = 0.0
+            _sort_prefix(buf, m)
+            _open_block_row(buf, m, bptr[V], bind, slot, blocks)
             for q in range(pt_ptr[V], pt_ptr[V + 1]):
                 r = pt_idx[q]
                 wr = pt_w[q]

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import solvers as _sv
-from .solvers import SolverError, _check_system, _csr_levels, _pcg, lanczos_lmax, p1_to_p2_prolongation
+from .solvers import MatvecChebyshev, SolverError, _check_system, _csr_levels, _pcg, p1_to_p2_prolongation
 
 __all__ = ["ContactAMGSolver", "SumMatrix", "body_aggregates", "node_bodies"]
 
@@ -100,41 +100,6 @@ def _fast(A, dtype):
     if f is not None and sp.issparse(A):
         return f(A, dtype)
     return A if A.dtype == dtype else A.astype(dtype)
-
-
-class _Chebyshev:
-    """Chebyshev smoother in D^-1 A on [lmax/ratio, lmax], lmax = 1.1 x a 12-step Lanczos Ritz
-    value (Adams, Brezina, Hu & Tuminaro 2003, J. Comput. Phys. 188: 593-610), for any mat-vec
-    (here: the float32 elastic part + the contact part). Same recurrence as FE-core's
-    ``solvers.Chebyshev``; kept here because that one needs the summed matrix."""
-
-    def __init__(self, matvec, diag: np.ndarray, degree: int = 2, ratio: float = 30.0, dtype=np.float32):
-        if np.any(diag <= 0):
-            raise SolverError("contact-amg: non-positive diagonal entry (matrix not SPD)")
-        self.mv, self.dtype, self.degree = matvec, dtype, int(degree)
-        self.dinv = (1.0 / diag).astype(dtype)
-        self.lmax = 1.1 * lanczos_lmax(matvec, (1.0 / np.sqrt(diag)).astype(dtype), 12, dtype)
-        self.lmin = self.lmax / ratio
-
-    def __call__(self, x, b, residual: bool = False):
-        mv, dinv = self.mv, self.dinv
-        theta, delta = 0.5 * (self.lmax + self.lmin), 0.5 * (self.lmax - self.lmin)
-        sigma = theta / delta
-        rho = 1.0 / sigma
-        res = b.copy() if x is None else b - mv(x)
-        d = (dinv * res) / theta
-        x = d.copy() if x is None else x + d
-        for k in range(self.degree):
-            if k == self.degree - 1:
-                if residual:
-                    res -= mv(d)
-                break
-            res -= mv(d)
-            rho_new = 1.0 / (2.0 * sigma - rho)
-            d = (rho_new * rho) * d + (2.0 * rho_new / delta) * (dinv * res)
-            rho = rho_new
-            x = x + d
-        return (x, res) if residual else x
 
 
 def _as_op_input(K):
@@ -234,7 +199,7 @@ class ContactAMGSolver:
         self._base_p1 = None      # (elastic base matrix, its P^T K P) for SumMatrix operators
         self._fast_cache: dict = {}  # fast mat-vec copies of the elastic base matrix
         self.ml = None
-        self.cheb: _Chebyshev | None = None
+        self.cheb: MatvecChebyshev | None = None
         self._K = None            # matrix the preconditioner was last built / refreshed for
         self._base_its: dict[float, int] = {}
         self._stale = False
@@ -268,16 +233,16 @@ class ContactAMGSolver:
         fast = _fast(K, np.float64)
         return fast if not sp.issparse(fast) else K
 
-    def _smoother(self, K) -> _Chebyshev:
+    def _smoother(self, K) -> MatvecChebyshev:
         """Chebyshev smoother on the P2 operator; for a SumMatrix the float32 copy of the elastic
         part is made once and only the small contact part is converted per Newton step."""
         dt = self.dtype
         if isinstance(K, SumMatrix):
             base, low = self._cached_fast(K.base, dt), K.low.astype(dt)
             diag = K.base.diagonal() + K.low.diagonal()
-            return _Chebyshev(lambda x: base @ x + low @ x, diag, self.degree, dtype=dt)
+            return MatvecChebyshev(lambda x: base @ x + low @ x, diag, self.degree, dtype=dt, who=self.name)
         A = _fast(K, dt)
-        return _Chebyshev(lambda x: A @ x, K.diagonal(), self.degree, dtype=dt)
+        return MatvecChebyshev(lambda x: A @ x, K.diagonal(), self.degree, dtype=dt, who=self.name)
 
     def _near_null(self):
         if self.B is None:

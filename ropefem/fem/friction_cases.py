@@ -17,7 +17,7 @@ import numpy as np
 from .contact import RigidPlane, Surface, assemble_operator, build_pair, build_rigid
 from .friction import STICK, build_friction, solve_frictional
 from .newton import Controls
-from .testing import _gmsh, _load, classify_boundary
+from .testing import _gmsh, _load, classify_boundary, hertz_boundaries
 
 __all__ = ["block_on_plane", "block_controls", "cylinders_mesh", "cattaneo_cylinders"]
 
@@ -94,11 +94,7 @@ def cattaneo_cylinders(mu: float, *, ratio: float = 0.5, R_m: float = 4e-3, b_m:
     R, T = R_m, thickness_m
     gap = 1e-9
     m = cylinders_mesh(R, T, b_m / elements_per_b, 1.5 * b_m, gap)
-    tol = 1e-9
-    bd = classify_boundary(m, {
-        "ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol),
-        "bflat": lambda x, y, z: abs(y + R) < tol, "tflat": lambda x, y, z: abs(y - R - gap) < tol,
-        "bcurv": lambda x, y, z: y < 0, "tcurv": lambda x, y, z: y > 0})
+    bd = hertz_boundaries(m, R, T, gap, symmetry_plane=False)
     basis = Basis(m, ElementVector(ElementTetP1()))
     K = elasticity_matrix(basis, E_Pa, nu)
     rows = build_pair(m, basis, Surface("top", 1, bd["tcurv"], E_Pa, nu, R),

@@ -476,16 +476,11 @@ def _operator(K):
     return K
 
 
-def _lanczos_lmax(A, dh: np.ndarray, steps: int) -> float:
-    """Largest Ritz value of D^-1/2 A D^-1/2 after ``steps`` Lanczos steps (a lower bound of
+def lanczos_lmax(matvec, dh: np.ndarray, steps: int, dtype) -> float:
+    """Largest Ritz value of D^-1/2 A D^-1/2 after ``steps`` Lanczos steps, A given by its mat-vec
+    ``matvec(x)``, ``dh`` = diag(A)^-1/2, vectors kept in ``dtype`` (a lower bound of
     lambda_max(D^-1 A); converges much faster than the power method - which under-estimated it
     by 15 % after 10 steps on a P2 mesh here and made the Chebyshev smoother diverge)."""
-    dt = A.dtype  # keep vectors in A's precision: scipy would up-cast a float32 A for a float64 vector
-    return lanczos_lmax(lambda x: A @ x, dh.astype(dt), steps, dt)
-
-
-def lanczos_lmax(matvec, dh: np.ndarray, steps: int, dtype) -> float:
-    """:func:`_lanczos_lmax` for any mat-vec ``matvec(x)`` (vectors kept in ``dtype``)."""
     n = dh.size
     v = np.random.default_rng(0).standard_normal(n).astype(dtype)
     v /= np.linalg.norm(v)
@@ -506,9 +501,56 @@ def lanczos_lmax(matvec, dh: np.ndarray, steps: int, dtype) -> float:
     return float(np.linalg.eigvalsh(T)[-1])
 
 
-class Chebyshev:
-    """Chebyshev smoother in D^-1 A on [lmax/ratio, lmax] (e.g. Adams, Brezina, Hu & Tuminaro 2003,
-    J. Comput. Phys. 188: 593-610, "Parallel multigrid smoothing: polynomial versus Gauss-Seidel").
+class MatvecChebyshev:
+    """Chebyshev smoother in D^-1 A on [lmax/ratio, lmax] for any mat-vec ``matvec(x)`` with the
+    diagonal ``diag`` of A (e.g. Adams, Brezina, Hu & Tuminaro 2003, J. Comput. Phys. 188: 593-610,
+    "Parallel multigrid smoothing: polynomial versus Gauss-Seidel"); lmax = 1.1 x the largest
+    Ritz value after ``power_its`` Lanczos steps (vectors in ``dtype``).  ``who`` names the solver
+    in the error for a non-positive diagonal."""
+
+    def __init__(self, matvec, diag: np.ndarray, degree: int = 2, ratio: float = 30.0, dtype=np.float64,
+                 power_its: int = 12, who: str = "smoother"):
+        if np.any(diag <= 0):
+            raise SolverError(f"{who}: non-positive diagonal entry (matrix not SPD)")
+        self._matvec = matvec
+        self.dinv = (1.0 / diag).astype(dtype)
+        self.degree, self.dtype = int(degree), dtype
+        self.lmax_ritz = lanczos_lmax(self.mv, (1.0 / np.sqrt(diag)).astype(dtype), power_its, dtype)
+        self.lmax = 1.1 * self.lmax_ritz  # Ritz values approach lmax from below
+        self.lmin = self.lmax / ratio
+
+    def mv(self, x):
+        return self._matvec(x)
+
+    def __call__(self, x, b, residual: bool = False):
+        """Apply ``degree`` Chebyshev steps to A x = b from x (None = zero initial guess).
+
+        ``residual=True`` also returns b - A x of the result (kept by the recurrence, so it
+        costs no extra mat-vec)."""
+        mv, dinv = self.mv, self.dinv
+        theta, delta = 0.5 * (self.lmax + self.lmin), 0.5 * (self.lmax - self.lmin)
+        sigma = theta / delta
+        rho = 1.0 / sigma
+        res = b.copy() if x is None else b - mv(x)  # unscaled residual b - A x
+        d = (dinv * res) / theta
+        x = d.copy() if x is None else x + d
+        for k in range(self.degree):
+            if k == self.degree - 1:
+                if residual:
+                    res -= mv(d)
+                break
+            res -= mv(d)
+            rho_new = 1.0 / (2.0 * sigma - rho)
+            d = (rho_new * rho) * d + (2.0 * rho_new / delta) * (dinv * res)
+            rho = rho_new
+            x = x + d
+        return (x, res) if residual else x
+
+
+
+
+class Chebyshev(MatvecChebyshev):
+    """:class:`MatvecChebyshev` on a sparse matrix A.
 
     ``dtype=float32`` keeps a single-precision copy of A for the smoothing mat-vecs (8 instead of 12
     bytes per stored entry); the outer CG stays in float64, so only the preconditioner is rounded.
@@ -516,38 +558,10 @@ class Chebyshev:
 
     def __init__(self, A, degree: int = 2, ratio: float = 30.0, dtype=np.float64, power_its: int = 12):
         self.A = _smoother_operator(A, dtype)
-        d = A.diagonal()
-        if np.any(d <= 0):
-            raise SolverError("p-multigrid: non-positive diagonal entry (matrix not SPD)")
-        self.dinv = (1.0 / d).astype(dtype)
-        self.degree, self.dtype = int(degree), dtype
-        self.lmax_ritz = _lanczos_lmax(self.A, (1.0 / np.sqrt(d)).astype(dtype), power_its)
-        self.lmax = 1.1 * self.lmax_ritz  # Ritz values approach lmax from below
-        self.lmin = self.lmax / ratio
+        super().__init__(None, A.diagonal(), degree, ratio, dtype, power_its, who="p-multigrid")
 
-    def __call__(self, x, b, residual: bool = False):
-        """Apply ``degree`` Chebyshev steps to A x = b from x (None = zero initial guess).
-
-        ``residual=True`` also returns b - A x of the result (kept by the recurrence, so it
-        costs no extra mat-vec)."""
-        A, dinv = self.A, self.dinv
-        theta, delta = 0.5 * (self.lmax + self.lmin), 0.5 * (self.lmax - self.lmin)
-        sigma = theta / delta
-        rho = 1.0 / sigma
-        res = b.copy() if x is None else b - A @ x  # unscaled residual b - A x
-        d = (dinv * res) / theta
-        x = d.copy() if x is None else x + d
-        for k in range(self.degree):
-            if k == self.degree - 1:
-                if residual:
-                    res -= A @ d
-                break
-            res -= A @ d
-            rho_new = 1.0 / (2.0 * sigma - rho)
-            d = (rho_new * rho) * d + (2.0 * rho_new / delta) * (dinv * res)
-            rho = rho_new
-            x = x + d
-        return (x, res) if residual else x
+    def mv(self, x):  # reads self.A at call time: PMultigridSolver swaps in a refreshed copy
+        return self.A @ x
 
 
 class PMultigridSolver(AMGCGSolver):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["hertz_cylinders_mesh", "rod_mesh", "classify_boundary"]
+__all__ = ["hertz_cylinders_mesh", "hertz_boundaries", "rod_mesh", "classify_boundary"]
 
 
 def _gmsh():
@@ -92,6 +92,21 @@ def classify_boundary(mesh, tests: dict) -> dict[str, np.ndarray]:
         left &= ~m
     out["other"] = bf[left]
     return out
+
+
+def hertz_boundaries(mesh, R_m: float, thickness_m: float, gap_m: float,
+                     symmetry_plane: bool = True) -> dict[str, np.ndarray]:
+    """Boundary facets of the two-cylinder meshes (:func:`hertz_cylinders_mesh`, and the full
+    cylinders of ``friction_cases``): 'ends' (z = 0 and z = thickness), 'sym' (x = 0; only with
+    ``symmetry_plane``), 'bflat' (y = -R), 'tflat' (y = R + gap), then the curved surfaces
+    'bcurv' (y < 0) and 'tcurv' (y > 0)."""
+    tol, R, T = 1e-9, R_m, thickness_m
+    tests = {"ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol)}
+    if symmetry_plane:
+        tests["sym"] = lambda x, y, z: abs(x) < tol
+    tests |= {"bflat": lambda x, y, z: abs(y + R) < tol, "tflat": lambda x, y, z: abs(y - R - gap_m) < tol,
+              "bcurv": lambda x, y, z: y < 0, "tcurv": lambda x, y, z: y > 0}
+    return classify_boundary(mesh, tests)
 
 
 #: A short straight 1x6 strand case (P1, direct solver, 30 mm): the smallest real strand solve,
