@@ -206,6 +206,49 @@ def _find(indices, lo, hi, c):
     return lo
 
 
+@njit(inline="always")
+def _inv3(J, iJ):
+    """iJ = J^-1 (3x3, cofactors); returns det J."""
+    c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+    c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
+    c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
+    det = J[0, 0] * c00 + J[0, 1] * c01 + J[0, 2] * c02
+    iJ[0, 0] = c00 / det
+    iJ[1, 0] = c01 / det
+    iJ[2, 0] = c02 / det
+    iJ[0, 1] = (J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]) / det
+    iJ[1, 1] = (J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]) / det
+    iJ[2, 1] = (J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]) / det
+    iJ[0, 2] = (J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]) / det
+    iJ[1, 2] = (J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]) / det
+    iJ[2, 2] = (J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / det
+    return det
+
+
+@njit(inline="always")
+def _elastic_blocks(G, Gw, la, m_, Ke, le):
+    """Ke[le, a, b] = lam S + mu S^T + mu tr(S) I with S_ij = sum_q Gw[q, a, i] G[q, b, j]
+    (isotropic elasticity, physical gradients G, weighted copy Gw), both triangles at once."""
+    nq, nb = G.shape[0], G.shape[1]
+    S = np.empty((3, 3))
+    for a in range(nb):
+        for b in range(a, nb):
+            for i in range(3):
+                for j in range(3):
+                    s = 0.0
+                    for q in range(nq):
+                        s += Gw[q, a, i] * G[q, b, j]
+                    S[i, j] = s
+            tr = m_ * (S[0, 0] + S[1, 1] + S[2, 2])
+            for i in range(3):
+                for j in range(3):
+                    v = la * S[i, j] + m_ * S[j, i]
+                    if i == j:
+                        v += tr
+                    Ke[le, a, b, i, j] = v
+                    Ke[le, b, a, j, i] = v
+
+
 @njit(parallel=True, **_opts)
 def _elastic_chunk(p, tv, T, e0, e1, dphi, W, lam, mu, Ke):
     """Element stiffness matrices Ke[e - e0, a, b, i, j] (N/m) of elements e0..e1 (affine tets).
@@ -222,20 +265,8 @@ def _elastic_chunk(p, tv, T, e0, e1, dphi, W, lam, mu, Ke):
             J[i, 1] = p[v2, i] - p[v0, i]
             J[i, 2] = p[v3, i] - p[v0, i]
         # inverse by cofactors: rows of inv(J)
-        c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
-        c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
-        c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
-        det = J[0, 0] * c00 + J[0, 1] * c01 + J[0, 2] * c02
         iJ = np.empty((3, 3))
-        iJ[0, 0] = c00 / det
-        iJ[1, 0] = c01 / det
-        iJ[2, 0] = c02 / det
-        iJ[0, 1] = (J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]) / det
-        iJ[1, 1] = (J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]) / det
-        iJ[2, 1] = (J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]) / det
-        iJ[0, 2] = (J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]) / det
-        iJ[1, 2] = (J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]) / det
-        iJ[2, 2] = (J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / det
+        det = _inv3(J, iJ)
         adet = abs(det)
         # physical gradients G[q, a, i] = sum_k dphi[q, a, k] invJ[k, i], weighted copy Gw
         G = np.empty((nq, nb, 3))
@@ -247,24 +278,7 @@ def _elastic_chunk(p, tv, T, e0, e1, dphi, W, lam, mu, Ke):
                     s = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
                     G[q, a, i] = s
                     Gw[q, a, i] = wq * s
-        la, m_ = lam[e], mu[e]
-        S = np.empty((3, 3))
-        for a in range(nb):
-            for b in range(a, nb):
-                for i in range(3):
-                    for j in range(3):
-                        s = 0.0
-                        for q in range(nq):
-                            s += Gw[q, a, i] * G[q, b, j]
-                        S[i, j] = s
-                tr = m_ * (S[0, 0] + S[1, 1] + S[2, 2])
-                for i in range(3):
-                    for j in range(3):
-                        v = la * S[i, j] + m_ * S[j, i]
-                        if i == j:
-                            v += tr
-                        Ke[le, a, b, i, j] = v
-                        Ke[le, b, a, j, i] = v
+        _elastic_blocks(G, Gw, lam[e], mu[e], Ke, le)
 
 
 @njit(parallel=True, **_opts)
@@ -286,43 +300,14 @@ def _elastic_chunk_iso(X, T, e0, e1, dphi, W, lam, mu, Ke):
                     for a in range(nb):
                         s += X[T[e, a], i] * dphi[q, a, k]
                     J[i, k] = s
-            c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
-            c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
-            c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
-            det = J[0, 0] * c00 + J[0, 1] * c01 + J[0, 2] * c02
-            iJ[0, 0] = c00 / det
-            iJ[1, 0] = c01 / det
-            iJ[2, 0] = c02 / det
-            iJ[0, 1] = (J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]) / det
-            iJ[1, 1] = (J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]) / det
-            iJ[2, 1] = (J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]) / det
-            iJ[0, 2] = (J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]) / det
-            iJ[1, 2] = (J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]) / det
-            iJ[2, 2] = (J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / det
+            det = _inv3(J, iJ)
             wq = W[q] * abs(det)
             for a in range(nb):
                 for i in range(3):
                     s = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
                     G[q, a, i] = s
                     Gw[q, a, i] = wq * s
-        la, m_ = lam[e], mu[e]
-        S = np.empty((3, 3))
-        for a in range(nb):
-            for b in range(a, nb):
-                for i in range(3):
-                    for j in range(3):
-                        s = 0.0
-                        for q in range(nq):
-                            s += Gw[q, a, i] * G[q, b, j]
-                        S[i, j] = s
-                tr = m_ * (S[0, 0] + S[1, 1] + S[2, 2])
-                for i in range(3):
-                    for j in range(3):
-                        v = la * S[i, j] + m_ * S[j, i]
-                        if i == j:
-                            v += tr
-                        Ke[le, a, b, i, j] = v
-                        Ke[le, b, a, j, i] = v
+        _elastic_blocks(G, Gw, lam[e], mu[e], Ke, le)
 
 
 @njit(parallel=True, **_opts)
