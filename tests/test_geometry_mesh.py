@@ -22,17 +22,9 @@ from geometry import build_mesh  # noqa: E402
 from geometry.construction import Construction  # noqa: E402
 from ropefem.case import load_case  # noqa: E402
 from ropefem.cli import main as cli_main  # noqa: E402
+from ropefem.fem.testing import UJ_1X6_STRAND_TOML  # noqa: E402
 
-STRAND = """
-[strand]
-construction = "1x6"
-core_diameter_m = 3.94e-3
-[[strand.layers]]
-n_wires = 6
-wire_diameter_m = 3.73e-3
-lay_length_m = 0.11534
-direction = "Z"
-"""
+STRAND = UJ_1X6_STRAND_TOML
 
 
 def _case(tmp: Path, name: str, placement: str, mesh: str) -> dict:

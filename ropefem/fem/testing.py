@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["hertz_cylinders_mesh", "hertz_boundaries", "rod_mesh", "classify_boundary"]
+__all__ = ["hertz_cylinders_mesh", "hertz_boundaries", "rod_mesh", "classify_boundary", "TINY_1X6_TOML",
+           "UJ_1X6_STRAND_TOML"]
 
 
 def _gmsh():
@@ -109,10 +110,8 @@ def hertz_boundaries(mesh, R_m: float, thickness_m: float, gap_m: float,
     return classify_boundary(mesh, tests)
 
 
-#: A short straight 1x6 strand case (P1, direct solver, 30 mm): the smallest real strand solve,
-#: shared by the CLI and friction tests and the friction verification study.
-TINY_1X6_TOML = """
-name = "tiny-1x6"
+#: The [strand] tables of Utting & Jones' 1x6 strand (core 3.94 mm, six 3.73 mm wires, 115.34 mm lay).
+UJ_1X6_STRAND_TOML = """
 [strand]
 construction = "1x6"
 core_diameter_m = 3.94e-3
@@ -121,7 +120,11 @@ n_wires = 6
 wire_diameter_m = 3.73e-3
 lay_length_m = 0.11534
 direction = "Z"
-[placement]
+"""
+
+#: A short straight 1x6 strand case (P1, direct solver, 30 mm): the smallest real strand solve,
+#: shared by the CLI and friction tests and the friction verification study.
+TINY_1X6_TOML = '\nname = "tiny-1x6"' + UJ_1X6_STRAND_TOML + """[placement]
 kind = "straight"
 length_m = 0.03
 [mesh]
