@@ -23,7 +23,10 @@ The 2-core machine is shared, so besides the wall time each run records CPU seco
 * ``machine``: load average and the whole machine's busy / idle / steal seconds from
   ``/proc/stat`` during the run, so the share taken by other work is visible.
 
-``speedup`` is the wall-clock ratio; ``cpu_speedup_bound`` = serial CPU / (parallel CPU / 2) is
+``speedup`` is the wall-clock ratio of the first serial and parallel runs;
+``ROPEFEM_BENCH_REPEAT=n`` runs the pair n times, alternating serial and parallel, and reports
+the ratio of every two neighbouring runs (``adjacent_pairs``) and their median, because the
+shared host's speed drifts between runs; ``cpu_speedup_bound`` = serial CPU / (parallel CPU / 2) is
 what the parallel run would give if no core idled and nothing else ran.
 
 Batches (``ROPEFEM_BENCH_BATCH``, comma separated, default ``small``):
@@ -32,7 +35,9 @@ Batches (``ROPEFEM_BENCH_BATCH``, comma separated, default ``small``):
   10-80 kN: 22,770 DOFs, 8 Newton steps, ~7.5 CPU s per case (the batch of the earlier
   measurements; fixed costs are a large share of it);
 * ``long``: the same strand 80 mm long (about twice the DOFs, ~27 CPU s per case), closer to a
-  real load case where the fixed costs are a small share; adds ~6 min on an idle machine.
+  real load case where the fixed costs are a small share; adds ~6 min on an idle machine;
+* ``seed``: ``cases/1x6.toml`` as shipped (P2, 4.5 elements per wire diameter, 0.2 m: the
+  seed strand at the mesh a user gets), ~75 s per case; adds ~17 min.
 
 ``ROPEFEM_BENCH_CASE_1X36=1`` also times ``ropefem run cases/1x36.toml`` (what ``make
 case-1x36`` runs) with its peak memory; that takes minutes, so it is opt-in.
@@ -58,6 +63,7 @@ FORCES_N = [10e3, 20e3, 30e3, 40e3, 50e3, 60e3, 70e3, 80e3]
 BATCHES: dict[str, dict[str, Any]] = {
     "small": {"solver.order": 1, "mesh.elements_per_diameter": 5.0, "placement.length_m": 0.04},
     "long": {"solver.order": 1, "mesh.elements_per_diameter": 5.0, "placement.length_m": 0.08},
+    "seed": {},
 }
 WORKERS = 2
 
@@ -169,6 +175,19 @@ def bench_speedup(out_dir: Path, kind: str = "small", default_env_serial: bool =
     warm = _warm_up(work, same)
     runs = {"serial": _timed_batch(batch_path, work / "serial", work / "cache-serial", 0, same),
             "parallel": _timed_batch(batch_path, work / "parallel", work / "cache-parallel", WORKERS, same)}
+    # the host's speed drifts by up to ~15 % over minutes (measured: the same serial batch took
+    # 717 s and 609 s twenty minutes apart), so repeats alternate serial and parallel and every
+    # pair of neighbouring runs gives a ratio
+    sequence = [("serial", runs["serial"]), ("parallel", runs["parallel"])]
+    for rep in range(1, max(1, int(os.environ.get("ROPEFEM_BENCH_REPEAT", "1") or 1))):
+        for name, workers in (("serial", 0), ("parallel", WORKERS)):
+            sequence.append((name, _timed_batch(batch_path, work / f"{name}-{rep}", work / f"cache-{name}-{rep}",
+                                                workers, same)))
+    walls = [(name, r["wall_s"], r["case_cpu_s"]) for name, r in sequence]
+    pairs = []
+    for (n1, w1, c1), (n2, w2, c2) in zip(walls, walls[1:]):
+        (ws, cs), (wp, cp) = ((w1, c1), (w2, c2)) if n1 == "serial" else ((w2, c2), (w1, c1))
+        pairs.append({"speedup": round(ws / wp, 3), "case_cpu_ratio_parallel_over_serial": round(cp / cs, 3)})
     if default_env_serial:
         runs["serial_default_env"] = _timed_batch(batch_path, work / "serial-default", work / "cache-serial-default",
                                                   0, base)
@@ -187,6 +206,8 @@ def bench_speedup(out_dir: Path, kind: str = "small", default_env_serial: bool =
         "busiest_worker_case_cpu_s": busiest,
         "case_cpu_ratio_parallel_over_serial": round(par["case_cpu_s"] / ser["case_cpu_s"], 3),
         "results_identical_serial_vs_parallel": identical, "warm_up": warm,
+        "run_walls_s": [[name, w] for name, w, _ in walls], "adjacent_pairs": pairs,
+        "speedup_median": round(float(sorted(p["speedup"] for p in pairs)[len(pairs) // 2]), 3),
         "note": "wall times depend on other work on the machine: see machine.other_work_cpu_s and loadavg",
     }
 
@@ -213,7 +234,9 @@ def _summary_line(kind: str, r: dict) -> str:
     return (f"batch {kind}: serial {s['wall_s']:.1f} s wall / {s['total_cpu_s']:.1f} CPU s, "
             f"2 workers {p['wall_s']:.1f} s wall / {p['total_cpu_s']:.1f} CPU s: speed-up {r['speedup']:.2f}x "
             f"(CPU bound {r['cpu_speedup_bound']:.2f}x; case CPU x{r['case_cpu_ratio_parallel_over_serial']:.2f} "
-            f"in workers; other work on the machine {p['machine'].get('other_work_cpu_s')} CPU s)")
+            f"in workers; other work on the machine {p['machine'].get('other_work_cpu_s')} CPU s)"
+            + (f"; neighbouring pairs {[q['speedup'] for q in r['adjacent_pairs']]}, median {r['speedup_median']}x"
+               if len(r.get("adjacent_pairs", [])) > 1 else ""))
 
 
 def run(out_dir: Path) -> dict:
