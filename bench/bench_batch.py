@@ -32,12 +32,12 @@ what the parallel run would give if no core idled and nothing else ran.
 Batches (``ROPEFEM_BENCH_BATCH``, comma separated, default ``small``):
 
 * ``small``: the seed's straight 1x6 strand, 40 mm long, P1, 5 elements per wire diameter,
-  10-80 kN: 22,770 DOFs, 8 Newton steps, ~7.5 CPU s per case (the batch of the earlier
+  10-80 kN: 22,770 DOFs, 8 Newton steps, ~6 CPU s per case (the batch of the earlier
   measurements; fixed costs are a large share of it);
-* ``long``: the same strand 80 mm long (about twice the DOFs, ~27 CPU s per case), closer to a
-  real load case where the fixed costs are a small share; adds ~6 min on an idle machine;
+* ``long``: the same strand 80 mm long (about twice the DOFs, ~18-21 CPU s per case), closer to
+  a real load case where the fixed costs are a small share; adds ~6 min;
 * ``seed``: ``cases/1x6.toml`` as shipped (P2, 4.5 elements per wire diameter, 0.2 m: the
-  seed strand at the mesh a user gets), ~75 s per case; adds ~17 min.
+  seed strand at the mesh a user gets), 60-130 s per case; adds ~17 min per serial/parallel pair.
 
 ``ROPEFEM_BENCH_CASE_1X36=1`` also times ``ropefem run cases/1x36.toml`` (what ``make
 case-1x36`` runs) with its peak memory; that takes minutes, so it is opt-in.
