@@ -48,6 +48,7 @@ import json
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -175,7 +176,7 @@ def bench_speedup(out_dir: Path, kind: str = "small", default_env_serial: bool =
     warm = _warm_up(work, same)
     runs = {"serial": _timed_batch(batch_path, work / "serial", work / "cache-serial", 0, same),
             "parallel": _timed_batch(batch_path, work / "parallel", work / "cache-parallel", WORKERS, same)}
-    # the host's speed drifts by up to ~15 % over minutes (measured: the same serial batch took
+    # the host's speed drifts by 15-20 % over minutes (measured: the same serial batch took
     # 717 s and 609 s twenty minutes apart), so repeats alternate serial and parallel and every
     # pair of neighbouring runs gives a ratio
     sequence = [("serial", runs["serial"]), ("parallel", runs["parallel"])]
@@ -207,7 +208,7 @@ def bench_speedup(out_dir: Path, kind: str = "small", default_env_serial: bool =
         "case_cpu_ratio_parallel_over_serial": round(par["case_cpu_s"] / ser["case_cpu_s"], 3),
         "results_identical_serial_vs_parallel": identical, "warm_up": warm,
         "run_walls_s": [[name, w] for name, w, _ in walls], "adjacent_pairs": pairs,
-        "speedup_median": round(float(sorted(p["speedup"] for p in pairs)[len(pairs) // 2]), 3),
+        "speedup_median": round(statistics.median(p["speedup"] for p in pairs), 3),
         "note": "wall times depend on other work on the machine: see machine.other_work_cpu_s and loadavg",
     }
 
