@@ -171,3 +171,19 @@ def test_penalty_path_gives_the_same_answer(bars, solved, order):
     b = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active,
                       penalty_path=(0.1, 0.3))
     assert a.iterations == b.iterations and np.array_equal(a.u, b.u)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_first_contact_rule_gives_the_same_answer(bars, solved, order):
+    """From an empty start set every pair is in first contact: the rule holds points back in the
+    first step and the iteration still ends at the SuperLU reference (tolerances of
+    ``_check_same``), as it does with the rule switched off."""
+    basis, K, op, ctl, ref = solved[order]
+    f = np.zeros(basis.N)
+    on = solve_contact(K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0)
+    off = solve_contact(K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0,
+                        first_contact_fraction=None)
+    _check_same(on, ref)
+    _check_same(off, ref)
+    assert on.history[0].get("first_contact_held", 0) > 0
+    assert all("first_contact_held" not in h for h in off.history)

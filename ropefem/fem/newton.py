@@ -30,7 +30,7 @@ import scipy.sparse as sp
 
 from .contact import ContactOperator
 
-__all__ = ["Controls", "NewtonResult", "solve_contact", "solve_contact_nested", "restrict_problem"]
+__all__ = ["Controls", "NewtonResult", "solve_contact", "solve_contact_nested", "restrict_problem", "next_active_set"]
 
 
 @dataclass
@@ -102,12 +102,44 @@ def _zero_fixed(A: sp.csr_matrix, mask: np.ndarray) -> sp.csr_matrix:
     return A
 
 
+def next_active_set(g: np.ndarray, active: np.ndarray, row_pair: np.ndarray, n_pairs: int,
+                    first_contact_fraction: float | None = 0.5) -> tuple[np.ndarray, int]:
+    """The active set of the next Newton step from the gaps ``g`` (m) of the current iterate, and
+    how many penetrating points it holds back.
+
+    Every penetrating point (g < 0) is active, except on a pair that has no active point yet
+    (first contact): there only the points whose penetration is at least
+    ``first_contact_fraction`` x the pair's deepest are taken (``None``: plain g < 0).
+
+    Why: such a pair was solved as if its bodies passed through each other, so -g is the rigid
+    overlap of the two surfaces, and the overlap region is not the contact patch. For two
+    paraboloids pressed to the approach delta the overlap is delta - r^2 / (2 R), and Hertz gives
+    delta = a^2 / R for the contact radius a (Johnson 1985, *Contact Mechanics*, ch. 4): the patch
+    is exactly where the overlap is at least delta / 2 - half the area of the overlap. Taking
+    the whole overlap closed 1,894 outer-layer in-layer points of the 1.14 M-DOF 1x36 in its first
+    step, of which 89 stay closed, and releasing them took the iteration 8 more steps; with the
+    Hertz fraction it closes 798 and the cold solve takes 9 steps instead of 11
+    (docs/fem-contact.md, "First contact"). The converged set is the plain one: the deepest point
+    of a penetrating pair is always taken, so a step that changes nothing has no penetration
+    outside the active set.
+    """
+    new = g < 0
+    if first_contact_fraction is None or not new.any():
+        return new, 0
+    touching = np.bincount(row_pair[active], minlength=n_pairs) > 0
+    deepest = np.zeros(n_pairs)
+    np.minimum.at(deepest, row_pair, g)
+    fresh = new & ~touching[row_pair]
+    hold = fresh & (g > first_contact_fraction * deepest[row_pair])
+    return new & ~hold, int(np.count_nonzero(hold))
+
+
 def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls, solver: Any, *,
                   max_iter: int = 30, rtol: float = 1e-6, init_active_tol_m: float | None = None,
                   init_active: np.ndarray | None = None, init_columns: list[np.ndarray] | None = None,
                   progress: Callable[[dict], None] | None = None, loose_rtol: float | None = None,
                   loose_changed: float = 0.0, stage: str | None = None, bordered: bool = True,
-                  penalty_path: Sequence[float] = ()) -> NewtonResult:
+                  penalty_path: Sequence[float] = (), first_contact_fraction: float | None = 0.5) -> NewtonResult:
     """Solve min 1/2 u.K u - f.u + 1/2 sum w eps max(-g, 0)^2 subject to the controls.
 
     ``init_active_tol_m``: initial active set = rows with g0 <= tol (points touching at the
@@ -139,6 +171,11 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     steps with the penalty itself. A softer penalty lets the oversized touching set open and the
     zones settle in fewer steps; convergence is only judged at the full penalty, so the answer is
     the same (measured on the 1.14 M-DOF 1x36: 11 steps instead of 13, docs/fem-contact.md).
+
+    ``first_contact_fraction``: a pair with no active point that starts to penetrate takes only
+    the points whose penetration is at least this fraction of its deepest (the Hertz patch of the
+    rigid overlap, :func:`next_active_set`; ``None``: every penetrating point). The converged
+    answer is the same; the held-back count is recorded as ``rec["first_contact_held"]``.
 
     ``progress(rec)`` is called after every step with the history record (iteration, active,
     changed, residual, penetration_max_m, linear_rtol, cg_iterations, stage).
@@ -268,7 +305,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                     t_asm += t1 - t0
                 t_sol += t2 - t1
                 g = op.gap(u) if op.nrows else np.zeros(0)
-                new = g < 0
+                new, held = next_active_set(g, active, op.row_pair, len(op.pairs), first_contact_fraction)
                 changed = int(np.count_nonzero(new != active))
                 # equilibrium residual with the new active set on free DOFs
                 Ku = K @ u
@@ -287,6 +324,8 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                 rec["linear_rtol"] = eta
             if soft:
                 rec["penalty_scale"] = float(penalty_path[it - 1])
+            if held:
+                rec["first_contact_held"] = held
             if cg_its:
                 rec["cg_iterations"] = cg_its
             if stage:
