@@ -46,7 +46,7 @@ def test_rule_only_acts_on_pairs_without_contact_and_keeps_the_deepest_point():
     pair = np.repeat(np.arange(3), n)
     active = np.zeros(3 * n, dtype=bool)
     active[n + int(np.argmin(g))] = True               # pair 1 already touches at one point
-    new, held = next_active_set(g2, active, pair, 3)
+    new, held = next_active_set(g2, active, pair, 3)   # active = touched so far
     assert np.array_equal(new[n:2 * n], g2[n:2 * n] < 0)          # touching pair: every penetrating point
     assert not new[2 * n:].any()                                    # open pair: nothing
     assert new[int(np.argmin(g))]                                   # fresh pair: its deepest point is taken

@@ -102,14 +102,17 @@ def _zero_fixed(A: sp.csr_matrix, mask: np.ndarray) -> sp.csr_matrix:
     return A
 
 
-def next_active_set(g: np.ndarray, active: np.ndarray, row_pair: np.ndarray, n_pairs: int,
+def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_pairs: int,
                     first_contact_fraction: float | None = 0.5) -> tuple[np.ndarray, int]:
     """The active set of the next Newton step from the gaps ``g`` (m) of the current iterate, and
     how many penetrating points it holds back.
 
-    Every penetrating point (g < 0) is active, except on a pair that has no active point yet
-    (first contact): there only the points whose penetration is at least
-    ``first_contact_fraction`` x the pair's deepest are taken (``None``: plain g < 0).
+    ``touched``: the points that have been active in this solve so far (the start set and every
+    step's set). Every penetrating point (g < 0) is active, except on a pair none of whose points
+    has been active yet (first contact): there only the points whose penetration is at least
+    ``first_contact_fraction`` x the pair's deepest are taken (``None``: plain g < 0). A pair that
+    was in contact and opened again is not in first contact: it closes by plain g < 0 (measured:
+    counting such pairs as new cost each warm-started level of the 1x36 sweep one step).
 
     Why: such a pair was solved as if its bodies passed through each other, so -g is the rigid
     overlap of the two surfaces, and the overlap region is not the contact patch. For two
@@ -126,7 +129,7 @@ def next_active_set(g: np.ndarray, active: np.ndarray, row_pair: np.ndarray, n_p
     new = g < 0
     if first_contact_fraction is None or not new.any():
         return new, 0
-    touching = np.bincount(row_pair[active], minlength=n_pairs) > 0
+    touching = np.bincount(row_pair[touched], minlength=n_pairs) > 0
     deepest = np.zeros(n_pairs)
     np.minimum.at(deepest, row_pair, g)
     fresh = new & ~touching[row_pair]
@@ -188,6 +191,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     if init_active is not None and len(init_active) == len(active):
         active = np.asarray(init_active, dtype=bool).copy()
         penalty_path = ()
+    touched = active.copy()   # points active at any step so far (first-contact rule)
     hist: list[dict[str, Any]] = []
     seen: dict[bytes, int] = {}
     lin_info: list[dict[str, Any]] = []
@@ -305,7 +309,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                     t_asm += t1 - t0
                 t_sol += t2 - t1
                 g = op.gap(u) if op.nrows else np.zeros(0)
-                new, held = next_active_set(g, active, op.row_pair, len(op.pairs), first_contact_fraction)
+                new, held = next_active_set(g, touched, op.row_pair, len(op.pairs), first_contact_fraction)
                 changed = int(np.count_nonzero(new != active))
                 # equilibrium residual with the new active set on free DOFs
                 Ku = K @ u
@@ -333,6 +337,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
             hist.append(rec)
             if progress is not None:
                 progress(rec)
+            touched |= new
             if soft:   # no convergence, stagnation or cycle test on a softened penalty
                 active = new
                 continue
