@@ -10,7 +10,7 @@ from typing import Any
 __all__ = ["content_hash", "cache_root"]
 
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
-CACHE_VERSION = "1"
+CACHE_VERSION = "2"   # 2: Newton first-contact rule (same answers, other iteration histories)
 
 
 def content_hash(kind: str, payload: Any, length: int = 16) -> str:
