@@ -112,7 +112,7 @@ def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_
     has been active yet (first contact): there only the points whose penetration is at least
     ``first_contact_fraction`` x the pair's deepest are taken (``None``: plain g < 0). A pair that
     was in contact and opened again is not in first contact: it closes by plain g < 0 (measured:
-    counting such pairs as new cost each warm-started level of the 1x36 sweep one step).
+    counting such pairs as new cost the middle level of the 1x36 sweep one step, 10 instead of 9).
 
     Why: such a pair was solved as if its bodies passed through each other, so -g is the rigid
     overlap of the two surfaces, and the overlap region is not the contact patch. For two
