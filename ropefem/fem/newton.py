@@ -175,10 +175,11 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     zones settle in fewer steps; convergence is only judged at the full penalty, so the answer is
     the same (measured on the 1.14 M-DOF 1x36: 11 steps instead of 13, docs/fem-contact.md).
 
-    ``first_contact_fraction``: a pair with no active point that starts to penetrate takes only
-    the points whose penetration is at least this fraction of its deepest (the Hertz patch of the
-    rigid overlap, :func:`next_active_set`; ``None``: every penetrating point). The converged
-    answer is the same; the held-back count is recorded as ``rec["first_contact_held"]``.
+    ``first_contact_fraction``: a pair none of whose points has been active in this solve takes,
+    when it starts to penetrate, only the points whose penetration is at least this fraction of
+    its deepest (the Hertz patch of the rigid overlap, :func:`next_active_set`; ``None``: every
+    penetrating point). The converged answer is the same; the held-back count is recorded as
+    ``rec["first_contact_held"]``.
 
     ``progress(rec)`` is called after every step with the history record (iteration, active,
     changed, residual, penetration_max_m, linear_rtol, cg_iterations, stage).
