@@ -44,12 +44,12 @@ def test_rule_only_acts_on_pairs_without_contact_and_keeps_the_deepest_point():
     n = r.size
     g2 = np.concatenate([g, g + 0.3 * abs(g.min()), np.full(n, 1e-6)])   # 3 pairs: fresh, touching, open
     pair = np.repeat(np.arange(3), n)
-    active = np.zeros(3 * n, dtype=bool)
-    active[n + int(np.argmin(g))] = True               # pair 1 already touches at one point
-    new, held = next_active_set(g2, active, pair, 3)   # active = touched so far
+    touched = np.zeros(3 * n, dtype=bool)
+    touched[n + int(np.argmin(g))] = True              # pair 1 has been active at one point
+    new, held = next_active_set(g2, touched, pair, 3)
     assert np.array_equal(new[n:2 * n], g2[n:2 * n] < 0)          # touching pair: every penetrating point
     assert not new[2 * n:].any()                                    # open pair: nothing
     assert new[int(np.argmin(g))]                                   # fresh pair: its deepest point is taken
     assert held == int((g < 0).sum() - new[:n].sum()) > 0
-    off, held_off = next_active_set(g2, active, pair, 3, None)      # switched off: plain g < 0
+    off, held_off = next_active_set(g2, touched, pair, 3, None)      # switched off: plain g < 0
     assert np.array_equal(off, g2 < 0) and held_off == 0

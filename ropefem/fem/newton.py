@@ -130,9 +130,11 @@ def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_
     if first_contact_fraction is None or not new.any():
         return new, 0
     touching = np.bincount(row_pair[touched], minlength=n_pairs) > 0
-    deepest = np.zeros(n_pairs)
-    np.minimum.at(deepest, row_pair, g)
     fresh = new & ~touching[row_pair]
+    if not fresh.any():   # the usual case after the first steps: nothing to thin
+        return new, 0
+    deepest = np.zeros(n_pairs)
+    np.minimum.at(deepest, row_pair[fresh], g[fresh])
     hold = fresh & (g > first_contact_fraction * deepest[row_pair])
     return new & ~hold, int(np.count_nonzero(hold))
 
