@@ -53,5 +53,7 @@ bench-sfepy: $(STAMP) $(SFEPY_VENV)/bin/python
 verify: $(STAMP)
 	$(BIN)/python -m bench.verify --out $(RESULTS)/verify
 
+# Removes only what ropefem wrote (output folders by their markers, the cache); a user's files stay.
 clean:
-	rm -rf $(RESULTS) .ropefem-cache .pytest_cache
+	@if [ -x $(BIN)/ropefem ]; then $(BIN)/ropefem clean $(RESULTS) .ropefem-cache; fi
+	rm -rf .pytest_cache

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ropefem.schema import Bool, CaseError, Num, Section, Str
+from ropefem.schema import Bool, CaseError, Name, Num, Section, Str
 
 _pos = dict(gt=0.0)
 
@@ -134,7 +134,7 @@ SOLVER = Section({
 }, default={}, doc="time integration")
 
 MACHINE_CASE = Section({
-    "name": Str(doc="machine case name"),
+    "name": Name(doc="machine case name"),
     "description": Str(default="", doc="free text"),
     "gravity_m_s2": Num("m/s^2", default=9.81, gt=0.0, doc="gravitational acceleration"),
     "house": HOUSE, "boom": BOOM, "sheave": SHEAVE, "ropes": ROPES, "drag": DRAG,

@@ -10,7 +10,6 @@ import json
 import math
 import os
 import shutil
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ropefem.cache import cache_root, content_hash
+from ropefem.cache import cache_root, check_entry, checked_cache, content_hash, seal
+from ropefem.folders import file_lock, staged
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import status
 
@@ -92,32 +92,28 @@ def build_mesh(case: dict[str, Any], cache_dir: Path | None = None, progress: bo
     ``cache_dir`` replaces :func:`ropefem.cache.cache_root`; meshes live in
     ``<cache_dir>/meshes/<hash>/``.
     """
-    root = Path(cache_dir) if cache_dir is not None else cache_root()
+    root = checked_cache(cache_dir) if cache_dir is not None else cache_root()
     key = mesh_key(case)
     final = root / "meshes" / key
-    if _complete(final):
+    problem = check_entry(final, _FILES)
+    if problem is None:
         if progress:
             status(f"mesh: reusing cached mesh {final}")
         return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
-    try:
-        _mesh_into(case, tmp, key, progress)
-        try:
-            os.replace(tmp, final)
-        except OSError:
-            if not _complete(final):  # an incomplete leftover: replace it (else: another process won)
-                shutil.rmtree(final, ignore_errors=True)
-                os.replace(tmp, final)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    if problem != "missing" and progress:
+        status(f"mesh: cached mesh {final.name} not used ({problem}); meshing again")
+    with file_lock(root / "locks" / f"geometry-{key}.lock"):
+        if check_entry(final, _FILES) is None:   # another process built it while we waited
+            return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
+        with staged(final) as tmp:
+            _mesh_into(case, tmp, key, progress)
+            seal(tmp)
     # ``info`` is exactly mesh.json (plain JSON types), whether built now or reused
     return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
 
 
-def _complete(folder: Path) -> bool:
-    return all((folder / f).is_file() for f in ("mesh.json", "mesh.msh", "mesh.vtu", "mesh_p2.npz"))
+#: the files of a cached mesh
+_FILES = ("mesh.json", "mesh.msh", "mesh.vtu", "mesh_p2.npz")
 
 
 def _sizes(cons: Construction, mesh: dict[str, Any]) -> dict[str, float]:

@@ -4,6 +4,7 @@ All lengths in metres, angles in radians.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from ropefem.schema import REQUIRED, Bool, CaseError, Int, Num, Section, Str, Table
@@ -66,6 +67,42 @@ def strand_radius(strand: dict[str, Any]) -> float:
     for layer in strand["layers"]:
         r += layer["radial_gap_m"] + layer["wire_diameter_m"]
     return r
+
+
+#: P2 DOFs per (wire volume x wire surface)^(1/2) / h^(5/2): fitted to five meshed cases (1x36 sheave at
+#: 2.0 and 3.6 el./d, 1x6 sheave 4.5, 1x6 straight 4.5, Utting-Jones 6.0): 27.2-32.9
+P2_DOFS_PER_SIZE = 30.6
+#: P1 DOFs / P2 DOFs of the same mesh (1x36 sheave at 2.5 el./d: 80,952 / ~432 k)
+P1_OVER_P2_DOFS = 0.19
+
+
+def estimated_dofs(case: dict[str, Any], order: int = 2) -> float:
+    """Estimate of the displacement DOFs the mesh of ``case`` will have, before meshing.
+
+    Tetrahedra of size h = smallest wire diameter / ``mesh.elements_per_diameter`` over wires of
+    volume V and surface A: the count scales between V/h^3 (interior) and A/h^2 (surface-
+    dominated thin wires); their geometric mean with one fitted factor (:data:`P2_DOFS_PER_SIZE`)
+    reproduces the five meshed cases within 12 %.  The sheave is not counted separately.
+    """
+    st, pl, ms = case["strand"], case["placement"], case["mesh"]
+    d_min = min([st["core_diameter_m"]] + [ly["wire_diameter_m"] for ly in st["layers"]])
+    h = d_min / ms["elements_per_diameter"] * min(1.0, ms["contact_refinement"] ** 0.5)
+    if pl["kind"] == "straight":
+        length = pl["length_m"] or 0.0
+    else:
+        length = (pl["wrap_angle_rad"] or 0.0) * (pl["sheave_pitch_diameter_m"] or 0.0) / 2 \
+            + 2 * (pl["tangent_length_m"] or 0.0)
+    volume = math.pi * st["core_diameter_m"] ** 2 / 4 * length
+    surface = math.pi * st["core_diameter_m"] * length
+    r = st["core_diameter_m"] / 2
+    for ly in st["layers"]:
+        d = ly["wire_diameter_m"]
+        stretch = math.hypot(1.0, 2 * math.pi * (r + ly["radial_gap_m"] + d / 2) / ly["lay_length_m"])
+        volume += ly["n_wires"] * math.pi * d ** 2 / 4 * length * stretch
+        surface += ly["n_wires"] * math.pi * d * length * stretch
+        r += ly["radial_gap_m"] + d
+    p2 = P2_DOFS_PER_SIZE * math.sqrt(volume * surface) / h ** 2.5
+    return p2 if order == 2 else P1_OVER_P2_DOFS * p2
 
 
 def check(case: dict[str, Any]) -> None:

@@ -38,7 +38,6 @@ import json
 import math
 import os
 import re
-import shutil
 import socket
 import sys
 import threading
@@ -51,13 +50,14 @@ from typing import Any, Callable, Iterator, Sequence
 
 from .case import read_toml, strand_case_spec
 from .io import atomic_path, write_json, write_text
-from .schema import Bool, CaseError, Int, Section, Str, Table, validate
+from .folders import BATCH_LOCK, claim_batch_folder, recover_leftovers, refuse_special
+from .schema import Bool, CaseError, Int, Name, Section, Str, Table, validate
 
 __all__ = ["Batch", "BATCH_SPEC", "load_batch", "set_key", "execute_case", "run_batch", "case_status",
            "write_summary", "read_manifest", "worker_environ", "dask_setup"]
 
 BATCH_SPEC = Section({
-    "name": Str(doc="batch name"),
+    "name": Name(doc="batch name, used for the default output folder results/batch-<name>"),
     "description": Str(default="", doc="free text"),
     "base_case": Str(doc="strand case file the sweeps modify, relative to the batch file"),
     "stages": Str(default="full", choices=("full", "solve"),
@@ -67,7 +67,8 @@ BATCH_SPEC = Section({
     "sweep": Section({}, doc="dotted case key -> list of values (cartesian product)"),
 }, doc="batch file")
 
-MAX_CASES = 100_000
+#: the largest sweep accepted (cases after expansion); a larger one is refused before any work
+MAX_CASES = 10_000
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
@@ -162,10 +163,8 @@ def load_batch(path: str | Path) -> Batch:
         raise CaseError("sweep", sweep_raw, "a table of key = [values]", "expected a table")
     head = validate(BATCH_SPEC, {k: v for k, v in raw.items() if k != "sweep"} | {"sweep": {}})
     base = Path(head["base_case"])
-    base = base if base.is_absolute() else path.resolve().parent / base
-    if not base.is_file():
-        raise CaseError("base_case", head["base_case"], "an existing case file relative to the batch file",
-                        "no such file")
+    base = (base if base.is_absolute() else path.resolve().parent / base).resolve()
+    refuse_special(base, "base_case", head["base_case"])
     base_raw = read_toml(base)
     sweep: dict[str, list[Any]] = {}
     for key, values in sweep_raw.items():
@@ -173,7 +172,8 @@ def load_batch(path: str | Path) -> Batch:
         sweep[key] = _check_values(key, values)
     n = math.prod(len(v) for v in sweep.values()) if sweep else 1
     if n > MAX_CASES:
-        raise CaseError("sweep", f"{n} cases", f"at most {MAX_CASES} cases", "sweep too large")
+        raise CaseError("sweep", f"{n} cases", f"at most {MAX_CASES} cases per batch (split the sweep)",
+                        "sweep too large:")
     batch = Batch(name=head["name"], path=path.resolve(), base_case=base.resolve(), stages=head["stages"],
                   render=head["render"], retries=head["retries"], sweep=sweep)
     keys = list(sweep)
@@ -437,7 +437,7 @@ def _plots(batch: Batch, rows: list[dict[str, Any]], folder: Path) -> list[Path]
 def _batch_lock(out_root: Path) -> Iterator[None]:
     import fcntl
 
-    fh = open(out_root / ".batch.lock", "a+")
+    fh = open(out_root / BATCH_LOCK, "a+")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -452,12 +452,8 @@ def _batch_lock(out_root: Path) -> Iterator[None]:
 
 
 def _clean_stale(out_root: Path) -> None:
-    """Remove half-built case folders a killed run left behind (never a published one)."""
-    cases = out_root / "cases"
-    if cases.is_dir():
-        for p in cases.iterdir():
-            if p.name.startswith(".") and (".tmp-" in p.name or ".old-" in p.name) and p.is_dir():
-                shutil.rmtree(p, ignore_errors=True)
+    """Remove half-built case folders a killed run left behind (only what ropefem wrote in them)."""
+    recover_leftovers(out_root / "cases")
 
 
 @dataclass
@@ -592,7 +588,8 @@ def _task_error(fut: Any, res: Any) -> BaseException:
 
 
 def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = None, workers: int = 2,
-              dashboard: bool = False, cache_dir: str | Path | None = None, progress: bool = True) -> BatchResult:
+              dashboard: bool = False, cache_dir: str | Path | None = None, progress: bool = True,
+              overwrite: bool = False) -> BatchResult:
     """Run every unfinished case of ``batch`` into ``out_root``; ``workers=0`` runs serially
     in this process (no dask).
 
@@ -600,14 +597,14 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
     history and the meshes are built into the cache (:func:`_prebuild`), so the workers start
     solving at once instead of one meshing while the other waits on its lock.
     """
-    from .cache import cache_root
+    from .cache import cache_root, checked_cache
     from .pipeline import check_stages, required_stages
 
     t0 = time.perf_counter()
     for case in batch.cases[:1]:
         check_stages(case, batch.stages)
-    out_root = Path(out_root).resolve()
-    cache = Path(cache_dir).resolve() if cache_dir is not None else cache_root().resolve()
+    out_root = claim_batch_folder(out_root, batch.name, overwrite=overwrite, create=False)
+    cache = checked_cache(cache_dir) if cache_dir is not None else cache_root()
     # connect before writing anything: an unreachable scheduler is one line, no output folder
     pre = case_status(out_root, batch.ids)
     todo = _order(batch, [i for i, cid in enumerate(batch.ids) if pre[cid] != "done"])
@@ -639,7 +636,7 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
 
     try:
         return _run_batch(batch, out_root, cache, client, workers, t0,
-                          on_cases_done=close_early if client is not None else None)
+                          on_cases_done=close_early if client is not None else None, overwrite=overwrite)
     finally:
         if closing:
             closing[0].join()
@@ -729,15 +726,17 @@ def _prebuild_one(case: dict[str, Any], stages: str, cache: str, progress: bool)
 
 
 def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: int, t0: float,
-               on_cases_done: Callable[[], None] | None = None) -> "BatchResult":
+               on_cases_done: Callable[[], None] | None = None, overwrite: bool = False) -> "BatchResult":
     from .progress import progress as bar
     from .progress import status as say
 
     out_root.mkdir(parents=True, exist_ok=True)
     with _batch_lock(out_root):
+        claim_batch_folder(out_root, batch.name, overwrite=overwrite)   # again, under the lock
         _clean_stale(out_root)
         write_json(out_root / "batch.json", {
-            "name": batch.name, "base_case": batch.base_case.name, "stages": batch.stages,
+            "name": batch.name, "base_case": Path(os.path.relpath(batch.base_case, batch.path.parent)).as_posix(),
+            "stages": batch.stages,
             "sweep": batch.sweep, "cases": [{"id": cid, "params": p, "dir": f"cases/{cid}"}
                                             for cid, p in zip(batch.ids, batch.params)]})
         status = case_status(out_root, batch.ids)

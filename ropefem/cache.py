@@ -1,4 +1,14 @@
-"""Content-hash keys for cached artifacts (meshes, solutions, load histories)."""
+"""The artifact cache: content-hash keys, the cache folder ropefem owns, sealed entries.
+
+* :func:`content_hash` keys every artifact (meshes, solutions, load histories) by exactly the
+  inputs it depends on.
+* :func:`cache_root` / :func:`checked_cache`: the cache folder (``$ROPEFEM_CACHE`` or
+  ``.ropefem-cache`` in the working directory) carries :data:`CACHE_MARKER`; ropefem uses a
+  folder as its cache only when it is new, empty, marked, or laid out as a ropefem cache.
+* :func:`seal` / :func:`check_entry`: each entry folder lists the size and SHA-256 of its files
+  in :data:`ENTRY_SEAL`; an entry that is truncated, altered or unsealed is not used (the
+  caller rebuilds it).
+"""
 from __future__ import annotations
 
 import hashlib
@@ -7,10 +17,24 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["content_hash", "cache_root"]
+from .folders import check_free_space, refused_place
+from .io import write_json
+from .schema import CaseError
+
+__all__ = ["content_hash", "cache_root", "default_cache_dir", "checked_cache", "seal", "check_entry", "CACHE_MARKER", "ENTRY_SEAL",
+           "CACHE_VERSION", "remove_cache"]
 
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
 CACHE_VERSION = "2"   # 2: Newton first-contact rule (same answers, other iteration histories)
+
+#: marker of a cache folder
+CACHE_MARKER = ".ropefem-cache.json"
+#: per entry: {"files": {name: {"size": bytes, "sha256": hex}}}
+ENTRY_SEAL = ".ropefem-entry.json"
+#: the folders a ropefem cache holds (an older cache without a marker is recognised by them)
+_LAYOUT = {"loads", "meshes", "solutions", "locks", "dynamics", CACHE_MARKER}
+
+_checked: set[Path] = set()
 
 
 def content_hash(kind: str, payload: Any, length: int = 16) -> str:
@@ -20,6 +44,102 @@ def content_hash(kind: str, payload: Any, length: int = 16) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
+def default_cache_dir() -> str:
+    """``$ROPEFEM_CACHE`` or ``.ropefem-cache`` (in the working directory)."""
+    return os.environ.get("ROPEFEM_CACHE") or ".ropefem-cache"
+
+
 def cache_root() -> Path:
-    """Folder holding cached artifacts: ``$ROPEFEM_CACHE`` or ``.ropefem-cache`` in the cwd."""
-    return Path(os.environ.get("ROPEFEM_CACHE", ".ropefem-cache"))
+    """The checked cache folder (created if new): ``$ROPEFEM_CACHE`` or ``.ropefem-cache`` in the cwd."""
+    return checked_cache(default_cache_dir())
+
+
+def checked_cache(folder: str | os.PathLike, option: str = "--cache", create: bool = True) -> Path:
+    """``folder`` as ropefem's cache (resolved; with ``create``, made with its marker if new).
+
+    :class:`CaseError` if it is a place never to write (``/``, the home directory, the working
+    directory or above it) or a folder holding other files than a ropefem cache.
+    """
+    path = Path(folder).resolve()
+    if path in _checked and (path / CACHE_MARKER).is_file():
+        return path
+    place = refused_place(path)
+    allowed = "a new or empty folder, or a ropefem cache (it holds .ropefem-cache.json)"
+    if place is not None:
+        raise CaseError(option, str(folder), allowed + ", not " + place, f"refused as a cache folder ({place})")
+    if path.exists() and not path.is_dir():
+        raise CaseError(option, str(folder), allowed, "exists and is not a folder")
+    check_free_space(path, option, folder)
+    if path.is_dir() and not (path / CACHE_MARKER).is_file():
+        other = sorted(p.name for p in path.iterdir() if p.name not in _LAYOUT)
+        if other:
+            shown = ", ".join(other[:3]) + (f", ... ({len(other)} in all)" if len(other) > 3 else "")
+            raise CaseError(option, str(folder), allowed, f"holds files that are not a ropefem cache ({shown})")
+    if not create and not (path / CACHE_MARKER).is_file():
+        return path
+    if not (path / CACHE_MARKER).is_file():
+        path.mkdir(parents=True, exist_ok=True)
+        write_json(path / CACHE_MARKER, {"tool": "ropefem", "kind": "cache", "version": CACHE_VERSION})
+    _checked.add(path)
+    return path
+
+
+def _digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _entry_files(folder: Path) -> list[str]:
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                  if p.is_file() and p.name != ENTRY_SEAL)
+
+
+def seal(folder: Path) -> None:
+    """Record the size and SHA-256 of every file of the cache entry ``folder`` (before publishing)."""
+    files = {rel: {"size": (folder / rel).stat().st_size, "sha256": _digest(folder / rel)}
+             for rel in _entry_files(folder)}
+    write_json(folder / ENTRY_SEAL, {"files": files})
+
+
+def check_entry(folder: Path, required: tuple[str, ...] = ()) -> str | None:
+    """Why the cache entry ``folder`` must not be used (None when it is complete and intact)."""
+    try:
+        listed = json.loads((folder / ENTRY_SEAL).read_text())["files"]
+    except FileNotFoundError:
+        return "no seal" if folder.is_dir() else "missing"
+    except (OSError, ValueError, KeyError, TypeError):
+        return "unreadable seal"
+    for name in required:
+        if name not in listed:
+            return f"{name} not in the seal"
+    for rel, want in listed.items():
+        path = folder / rel
+        try:
+            size = path.stat().st_size
+        except OSError:
+            return f"{rel} missing"
+        if size != want.get("size"):
+            return f"{rel} is {size} bytes, sealed at {want.get('size')}"
+        if _digest(path) != want.get("sha256"):
+            return f"{rel} altered (SHA-256 differs from the seal)"
+    return None
+
+
+def remove_cache(folder: Path) -> list[str]:
+    """Remove a ropefem cache folder's own contents (its layout folders and marker); returns what
+    is left (files that are not the cache's)."""
+    import shutil
+
+    if not (folder / CACHE_MARKER).is_file():
+        return [str(folder)] if folder.exists() else []
+    for name in sorted(_LAYOUT - {CACHE_MARKER}):
+        if (folder / name).is_dir() and not (folder / name).is_symlink():
+            shutil.rmtree(folder / name)
+    (folder / CACHE_MARKER).unlink()
+    left = sorted(str(p) for p in folder.iterdir())
+    if not left:
+        folder.rmdir()
+    return left

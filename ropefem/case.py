@@ -19,7 +19,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .schema import CaseError, Section, Str, validate
+from .schema import CaseError, Name, Section, Str, validate
 
 __all__ = ["read_toml", "load_case", "validate_case", "load_machine_case", "strand_case_spec", "STRAND_SECTIONS"]
 
@@ -50,7 +50,7 @@ def _resolve(ref: str) -> Any:
 @lru_cache(maxsize=None)
 def strand_case_spec() -> Section:
     fields: dict[str, Any] = {
-        "name": Str(doc="case name, used for output folders"),
+        "name": Name(doc="case name, used for the default output folder results/<name>"),
         "description": Str(default="", doc="free text"),
     }
     for key, ref in STRAND_SECTIONS.items():

@@ -16,10 +16,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import errno  # noqa: E402
 import importlib  # noqa: E402
 import sys  # noqa: E402
 
 from .schema import CaseError  # noqa: E402
+
+#: errors of a full disk or quota
+_NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 #: name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -30,6 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("ropefem.commands.run", "the whole pipeline for one case, with a report"),
     "batch": ("ropefem.commands.batch", "parameter sweeps on dask.distributed, resumable"),
     "spec": ("ropefem.commands.spec", "print the case-file reference (every key, unit, default)"),
+    "clean": ("ropefem.commands.clean", "remove what ropefem wrote in output folders and caches, nothing else"),
 }
 
 
@@ -65,6 +70,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        if exc.errno not in _NO_SPACE:
+            raise
+        print(f"error: {exc.strerror} ({exc.filename or 'while writing'}): nothing half-written was left; "
+              "free space or choose another --out / --cache", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 
 Everything the tool writes goes through these helpers: the data lands in a temporary file
 in the destination folder and is then renamed over the target (``os.replace`` is atomic on
-POSIX within one filesystem).
+POSIX within one filesystem).  Published files get the mode the user's umask gives.
 """
 from __future__ import annotations
 
@@ -13,7 +13,31 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-__all__ = ["atomic_path", "write_text", "write_json", "canonical_json"]
+__all__ = ["atomic_path", "write_text", "write_json", "canonical_json", "file_mode", "dir_mode"]
+
+
+def _umask() -> int:
+    """The process umask, read without changing it (``/proc``); falls back to set-and-restore."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def file_mode() -> int:
+    """Mode of a new regular file under the current umask (``0o666 & ~umask``)."""
+    return 0o666 & ~_umask()
+
+
+def dir_mode() -> int:
+    """Mode of a new folder under the current umask (``0o777 & ~umask``)."""
+    return 0o777 & ~_umask()
 
 
 @contextmanager
@@ -31,6 +55,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
     tmp_path = Path(tmp)
     try:
         yield tmp_path
+        os.chmod(tmp_path, file_mode())   # mkstemp makes it 0600; published files follow the umask
         os.replace(tmp_path, target)
     finally:
         if tmp_path.exists():

@@ -14,12 +14,13 @@ solution       mesh key + ``[material]``, ``[load]`` (force = level),          `
                ``[contact]``, ``[solver]``
 =============  ==============================================================  ===================
 
-Cached folders are published atomically (written under a temporary name, then renamed) and
-built under an exclusive file lock per key, so concurrent batch workers never build the same
-artifact twice nor read a half-written one.  The output folder is assembled under a temporary
-name beside ``out_dir`` and renamed into place at the end: a failed run leaves no half-written
-output, and invalid input (a :class:`~ropefem.schema.CaseError`, raised before any stage
-writes) leaves nothing at all.
+Cached folders are sealed (size and SHA-256 of each file, :func:`ropefem.cache.seal`),
+published atomically and built under an exclusive file lock per key, so concurrent batch
+workers never build the same artifact twice nor read a half-written one, and a damaged entry
+is rebuilt instead of used.  The output folder is one ropefem owns (:mod:`ropefem.folders`):
+checked before any work, assembled under a temporary name beside ``out_dir`` and swapped into
+place at the end, so a failed run leaves the old folder as it was, and invalid input (a
+:class:`~ropefem.schema.CaseError`, raised before any stage writes) leaves nothing at all.
 
 Stages are looked up in :data:`STAGES` (name -> ``"module:attribute"``) when used, so a build
 without one of them stops with :class:`StageUnavailable` naming it instead of a traceback.
@@ -29,7 +30,7 @@ tests to run the batch machinery with cheap stand-in stages).
 from __future__ import annotations
 
 import copy
-import fcntl
+import hashlib
 import importlib
 import json
 import os
@@ -42,7 +43,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from . import __version__
-from .cache import cache_root, content_hash
+from .cache import check_entry, checked_cache, content_hash, default_cache_dir, seal
+from .folders import OutputClaim, claim_output, file_lock, link_tree, output_folder, refuse_special, staged
 from .io import write_json
 from .progress import stage as stage_timer
 from .progress import status
@@ -51,7 +53,7 @@ from .schema import CaseError
 __all__ = [
     "STAGES", "StageUnavailable", "StageFailed", "get_stage", "required_stages", "check_stages",
     "Prepared", "RunResult", "prepare", "run_case", "run", "mesh_key", "solution_key", "loads_key",
-    "case_key", "file_lock", "publish_dir", "strip_timings",
+    "case_key", "strip_timings", "input_files", "RUN_WRITES",
 ]
 
 #: stage function -> "module:attribute" (see docs/architecture.md)
@@ -187,63 +189,7 @@ def case_key(case: dict[str, Any], source: dict[str, Any] | None = None, stages:
     return content_hash("case", {"case": body, "stages": stages})
 
 
-# ----------------------------------------------------------------------------- file helpers
-
-@contextmanager
-def file_lock(path: Path) -> Iterator[None]:
-    """Exclusive advisory lock (``flock``) on ``path``; blocks until it is free."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
-def _staging_dir(final: Path) -> Path:
-    final.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
-
-
-def publish_dir(staging: Path, final: Path) -> Path:
-    """Move the finished folder ``staging`` to ``final`` (replacing an older one)."""
-    old = None
-    if final.exists():
-        old = final.parent / f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}"
-        os.replace(final, old)
-    os.replace(staging, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    return final
-
-
-@contextmanager
-def staged(final: Path) -> Iterator[Path]:
-    """Yield a temporary folder beside ``final``; publish it there on success, drop it on error."""
-    tmp = _staging_dir(final)
-    try:
-        yield tmp
-        publish_dir(tmp, final)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _link_tree(src: Path, dst: Path) -> None:
-    """Copy ``src`` into ``dst`` with hard links where possible (cached files are never modified
-    in place — every writer replaces them atomically — so sharing inodes is safe)."""
-    dst.mkdir(parents=True, exist_ok=True)
-    for item in sorted(src.iterdir()):
-        target = dst / item.name
-        if item.is_dir():
-            _link_tree(item, target)
-            continue
-        try:
-            os.link(item, target)
-        except OSError:
-            shutil.copy2(item, target)
-
+# ----------------------------------------------------------------------------- timings
 
 def _is_timing(key: str) -> bool:
     return key in _TIMING_KEYS or key.startswith(("time_", "timing", "wall_")) or key.endswith(("_time_s", "_wall_s"))
@@ -261,26 +207,66 @@ def strip_timings(obj: Any) -> Any:
 
 # ----------------------------------------------------------------------------- cached stages
 
-def _cached_history(source: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str, bool]:
-    """The load history of ``source`` from the cache, simulating (or reading) it first if needed."""
-    from dynamics.history import LoadHistory
+def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
+    """Whether the cache entry ``folder`` is complete and intact; a damaged one is said and removed
+    (it is rebuilt by the caller)."""
+    problem = check_entry(folder, required)
+    if problem is None:
+        return True
+    if problem != "missing":
+        if progress:
+            status(f"cache: entry {folder.name} not used ({problem}); rebuilding it")
+        shutil.rmtree(folder, ignore_errors=True)   # a cache entry: ropefem's alone
+    return False
 
+
+def _cached_history(source: dict[str, Any], cache: Path, progress: bool,
+                    publish: bool = True) -> tuple[Any, str, bool]:
+    """The load history of ``source`` from the cache, simulating (or reading) it first if needed.
+
+    ``publish=False``: a history not cached yet is not stored (the caller validates it first and
+    then calls :func:`_publish_history`), so invalid input leaves the cache untouched.
+    """
     key = loads_key(source)
     folder = cache / "loads" / key
-    hit = (folder / "loads.csv").is_file()
-    if not hit:
-        with file_lock(cache / "locks" / f"loads-{key}.lock"):
-            if not (folder / "loads.csv").is_file():
-                if source["kind"] == "csv":
-                    hist = _read_loads_csv(Path(source["_path"]))
-                else:
-                    hist = get_stage("simulate")(source["machine"], progress=progress)
-                with staged(folder) as tmp:
-                    hist.write_csv(tmp / "loads.csv")
-                    write_json(tmp / "meta.json", hist.meta)
+    if _usable(folder, ("loads.csv",), progress):
+        return _read_history(folder), key, True
+    if not publish:
+        with tempfile.TemporaryDirectory(prefix="ropefem-loads-") as tmp:
+            return _read_history(_write_history(_compute_history(source, progress), Path(tmp))), key, False
+    with file_lock(cache / "locks" / f"loads-{key}.lock"):
+        if not _usable(folder, ("loads.csv",), progress):
+            _publish_history(_compute_history(source, progress), key, cache)
+    return _read_history(folder), key, False
+
+
+def _compute_history(source: dict[str, Any], progress: bool) -> Any:
+    if source["kind"] == "csv":
+        return _read_loads_csv(Path(source["_path"]))
+    return get_stage("simulate")(source["machine"], progress=progress)
+
+
+def _write_history(hist: Any, folder: Path) -> Path:
+    hist.write_csv(folder / "loads.csv")
+    write_json(folder / "meta.json", hist.meta)
+    return folder
+
+
+def _read_history(folder: Path) -> Any:
+    """Read back from the CSV even on a miss, so a cached and a fresh run use identical numbers."""
+    from dynamics.history import LoadHistory
+
     meta = json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else {}
-    # read back from the CSV even on a miss, so a cached and a fresh run use identical numbers
-    return LoadHistory.read_csv(folder / "loads.csv", meta=meta), key, hit
+    return LoadHistory.read_csv(folder / "loads.csv", meta=meta)
+
+
+def _publish_history(hist: Any, key: str, cache: Path) -> None:
+    """Store the load history ``hist`` (keyed ``key``) in the cache, sealed."""
+    folder = checked_cache(cache) / "loads" / key
+    with file_lock(cache / "locks" / f"loads-{key}.lock"):
+        if check_entry(folder, ("loads.csv",)) is not None:
+            with staged(folder) as tmp:
+                seal(_write_history(hist, tmp))
 
 
 def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any, str, bool]:
@@ -301,16 +287,17 @@ def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cac
     """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve."""
     key = solution_key(case, force_N)
     folder = cache / "solutions" / key
-    hit = (folder / "results.json").is_file()
+    hit = _usable(folder, ("results.json",), progress)
     if not hit:
         with file_lock(cache / "locks" / f"solution-{key}.lock"):
-            if not (folder / "results.json").is_file():
+            if not _usable(folder, ("results.json",), progress):
                 kw = {"warm": warm} if warm is not None else {}
                 sol = get_stage("solve_case")(case, mesh, axial_force_N=force_N, progress=progress, **kw)
                 with staged(folder) as tmp:
                     sol.write(tmp)
                     if not (tmp / "timings.json").is_file():
                         write_json(tmp / "timings.json", getattr(sol, "timings", {}))
+                    seal(tmp)
             else:
                 hit = True
     return folder, key, hit
@@ -336,11 +323,6 @@ class Prepared:
         return self.source is not None
 
 
-def _machine_path(case: dict[str, Any]) -> Path:
-    rel = Path(case["duty_cycle"]["machine_case"])
-    return rel if rel.is_absolute() else Path(case["_path"]).parent / rel
-
-
 def _read_loads_csv(path: Path) -> Any:
     from dynamics.history import LoadHistory
 
@@ -351,33 +333,37 @@ def _read_loads_csv(path: Path) -> Any:
                         f"unreadable load history ({str(exc).splitlines()[0]})") from None
 
 
+def _input_path(case: dict[str, Any], key: str) -> Path:
+    """The file ``duty_cycle.<key>`` names, resolved from the case file's folder and checked to be
+    a readable regular file."""
+    value = case["duty_cycle"][key]
+    rel = Path(value)
+    path = (rel if rel.is_absolute() else Path(case["_path"]).parent / rel).resolve()
+    refuse_special(path, f"duty_cycle.{key}", value)
+    return path
+
+
 def load_source(case: dict[str, Any]) -> dict[str, Any] | None:
     """Where the case's load history comes from, validated; ``None`` without a duty cycle.
 
-    ``{"kind": "machine", "machine": <validated machine case>}`` or
-    ``{"kind": "csv", "sha256": <content hash>, "_path": <file>}``.
+    ``{"kind": "machine", "machine": <validated machine case>, "_path", "_sha256"}`` or
+    ``{"kind": "csv", "sha256": <content hash>, "_path": <file>}`` (private keys are not hashed).
     """
     if not has_duty_cycle(case):
         return None
     dc = case["duty_cycle"]
     if dc.get("loads_csv"):
-        rel = Path(dc["loads_csv"])
-        path = rel if rel.is_absolute() else Path(case["_path"]).parent / rel
-        if not path.is_file():
-            raise CaseError("duty_cycle.loads_csv", dc["loads_csv"], "an existing loads.csv file", "no such file")
+        path = _input_path(case, "loads_csv")
         _read_loads_csv(path)  # unreadable -> CaseError now, before any output
-        import hashlib
-
         return {"kind": "csv", "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "_path": str(path)}
-    return {"kind": "machine", "machine": load_machine(case)}
+    path = _input_path(case, "machine_case")
+    return {"kind": "machine", "machine": load_machine(case), "_path": str(path),
+            "_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
 
 
 def load_machine(case: dict[str, Any]) -> dict[str, Any]:
     """The machine case named by ``duty_cycle.machine_case``, validated (CaseError if bad)."""
-    path = _machine_path(case)
-    if not path.is_file():
-        raise CaseError("duty_cycle.machine_case", case["duty_cycle"]["machine_case"],
-                        "a machine case file relative to the strand case", "no such file")
+    path = _input_path(case, "machine_case")
     try:
         return get_stage("load_machine_case")(path)
     except CaseError as exc:  # name the file: its keys are not the strand case's
@@ -395,15 +381,18 @@ def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None =
     if full:  # invalid input is reported before a missing stage
         prep.source = load_source(case)
     if full:
-        cache = Path(cache_dir) if cache_dir is not None else cache_root()
+        cache = _cache(cache_dir, create=False)
         with _step("dynamics (load history)", 1, 5) as t:
-            prep.history, prep.loads_key, prep.loads_cached = _cached_history(prep.source, cache, progress)
+            prep.history, prep.loads_key, prep.loads_cached = _cached_history(prep.source, cache, progress,
+                                                                              publish=False)
         prep.timings["dynamics_s"] = t.seconds
         levels = get_stage("load_levels")(case, prep.history)
         if not levels:
             raise CaseError("duty_cycle", case["duty_cycle"]["machine_case"] or case["duty_cycle"]["loads_csv"],
                             "a load history that loads the rope", "no load levels")
         prep.levels_N = sorted(float(x) for x in levels)
+        if not prep.loads_cached:   # valid: keep it for the next run
+            _publish_history(prep.history, prep.loads_key, cache)
     elif case["load"]["axial_force_N"] is None and case["load"]["axial_displacement_m"] is None:
         raise CaseError("load.axial_force_N", None, "a force (N) or load.axial_displacement_m",
                         "missing load")
@@ -469,10 +458,34 @@ def _history_summary(hist: Any, rope: str, key: str) -> dict[str, Any]:
             "peak_tension_N": float(tension.max()), "min_tension_N": float(tension.min())}
 
 
-def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
+#: top-level names ``ropefem run`` writes in its output folder
+RUN_WRITES = ("dynamics", "mesh", "solve", "fatigue", "figures", "results.json", "timings.json", "report.md",
+              "report.html")
+
+
+def _cache(cache_dir: str | Path | None, create: bool = True) -> Path:
+    """The checked cache folder (``create=False``: not created yet if new)."""
+    return checked_cache(cache_dir if cache_dir is not None else default_cache_dir(), create=create)
+
+
+def input_files(case: dict[str, Any], source: dict[str, Any] | None) -> dict[str, Any]:
+    """The files a case read besides itself: path relative to the case file's folder (resolved)
+    and SHA-256 of the content."""
+    if source is None or "_path" not in source:
+        return {}
+    key = "loads_csv" if source["kind"] == "csv" else "machine_case"
+    rel = os.path.relpath(source["_path"], Path(case["_path"]).parent)
+    return {key: {"path": Path(rel).as_posix(), "sha256": source.get("sha256") or source.get("_sha256")}}
+
+
+def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages: str = "full",
              cache_dir: str | Path | None = None, render: bool = True, report: bool = True,
-             progress: bool = True, prepared: Prepared | None = None) -> RunResult:
-    """Run the pipeline for a validated case; write everything under ``out_dir``.
+             progress: bool = True, prepared: Prepared | None = None, overwrite: bool = False) -> RunResult:
+    """Run the pipeline for a validated case; publish everything in the folder ``out_dir``.
+
+    ``out_dir`` is a path or a :class:`~ropefem.folders.OutputClaim` checked earlier; ropefem
+    writes only a new, empty or ropefem-written folder (``overwrite``: also beside other files,
+    which are kept; see :mod:`ropefem.folders`).
 
     Layout: ``dynamics/loads.csv`` + ``loads.png``, ``mesh/`` (stage 2 ``write``),
     ``solve/level_NN/`` (stage 3 ``write``, one per load level), ``fatigue/`` (stage 4
@@ -480,15 +493,17 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
     ``report.md`` and ``report.html``.
     """
     t_start = time.perf_counter()
-    out_dir = Path(out_dir)
-    cache = Path(cache_dir) if cache_dir is not None else cache_root()
+    claim = out_dir if isinstance(out_dir, OutputClaim) else claim_output(out_dir, "run", overwrite=overwrite,
+                                                                          writes=RUN_WRITES)
+    out_dir = claim.path
+    cache = _cache(cache_dir)
     prep = prepared or prepare(case, stages, cache, progress)
     timings: dict[str, Any] = dict(prep.timings)
     n_steps = 5
-    results: dict[str, Any] = {"ropefem_version": __version__,
-                               "case": {"name": case["name"], "id": case_key(case, prep.source, stages)},
-                               "stages": stages}
-    with staged(out_dir) as tmp:
+    cid = case_key(case, prep.source, stages)
+    results: dict[str, Any] = {"ropefem_version": __version__, "case": {"name": case["name"], "id": cid},
+                               "stages": stages, "inputs": input_files(case, prep.source)}
+    with output_folder(claim, case=case["name"], case_id=cid) as tmp:
         # 1. load history (already computed in prepare)
         if prep.with_fatigue:
             rope = case["duty_cycle"]["rope"]
@@ -522,7 +537,7 @@ def run_case(case: dict[str, Any], out_dir: str | Path, *, stages: str = "full",
                 t0 = time.perf_counter()
                 folder, skey, hit = _cached_solution(case, mesh, force, cache, progress, warm)
                 rel = f"solve/level_{i:02d}"
-                _link_tree(folder, tmp / rel)
+                link_tree(folder, tmp / rel)
                 res = json.loads((folder / "results.json").read_text())
                 level = _level_summary(res, force, skey, rel)
                 by_index[i] = level

@@ -11,11 +11,12 @@ documentation cannot drift from what the loader accepts.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 __all__ = [
-    "CaseError", "REQUIRED", "Num", "Int", "Str", "Bool", "Section", "Table", "NumList",
+    "CaseError", "REQUIRED", "Num", "Int", "Str", "Name", "Bool", "Section", "Table", "NumList",
     "validate", "reference_rows",
 ]
 
@@ -108,6 +109,24 @@ class Str:
         if self.choices is not None and value not in self.choices:
             raise CaseError(path, value, self.allowed(), "unknown choice")
         return value
+
+
+@dataclass(frozen=True)
+class Name(Str):
+    """A name that becomes part of a file path: letters, digits, ``-``, ``_``, ``.``; 1-64
+    characters; not ``.`` or ``..`` (so it can never reach outside the folder it is put in)."""
+
+    def allowed(self) -> str:
+        return "1-64 letters, digits, '-', '_' or '.', not '.' or '..'"
+
+    def check(self, value: Any, path: str) -> str:
+        value = super().check(value, path)
+        if not _NAME_RE.fullmatch(value) or value in (".", ".."):
+            raise CaseError(path, value, self.allowed(), "not a safe name")
+        return value
+
+
+_NAME_RE = re.compile(r"[A-Za-z0-9_.-]{1,64}")
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,14 @@ def _grid(case: dict):
     return out, specs
 
 
+def _save(grid, path: Path) -> None:
+    """VTU through meshio, like the real stages (VTK's own writer aborts the process on a full disk)."""
+    import meshio
+    import pyvista as pv
+
+    meshio.write(str(path), pv.to_meshio(grid), file_format="vtu")
+
+
 class FakeMesh:
     def __init__(self, case: dict, cache_dir: Path | None):
         self.grid, specs = _grid(case)
@@ -81,7 +89,7 @@ class FakeMesh:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(out_dir / "mesh.vtu") as tmp:
-            self.grid.save(str(tmp), binary=True)
+            _save(self.grid, tmp)
         write_json(out_dir / "mesh.json", self.info)
 
 
@@ -125,8 +133,8 @@ class FakeSolution:
     def write(self, out_dir: Path) -> None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(out_dir / "solution.vtu") as tmp:
-            self.grid.save(str(tmp), binary=True)
+        with atomic_path(out_dir / "solution.vtu") as tmp:   # meshio, as the FE stage writes it
+            _save(self.grid, tmp)
         write_json(out_dir / "results.json", {k: v for k, v in self.results.items() if k != "time_s"})
         write_json(out_dir / "timings.json", self.timings)
 

@@ -202,3 +202,30 @@ def test_same_case_gives_identical_files(straight, tmp):
     for name in ("mesh.msh", "mesh.vtu", "mesh_p2.npz"):
         a, b = (hashlib.sha256((p.msh_path.parent / name).read_bytes()).hexdigest() for p in (sm, again))
         assert a == b, name
+
+
+def _dofs(mesh, order: int) -> int:
+    m = mesh.load_skfem(1)
+    return 3 * (m.p.shape[1] + (m.edges.shape[1] if order == 2 else 0))
+
+
+@pytest.mark.parametrize("fixture", ["straight", "sheave"])
+def test_dof_estimate_before_meshing_is_within_30_percent(fixture, request):
+    """Tolerance 30 %: the estimate only guards the memory limit (refuse a model far too large
+    for the machine); it is counted against the real mesh, P1 and P2, straight and bent."""
+    from geometry.spec import estimated_dofs
+
+    case, mesh = request.getfixturevalue(fixture)
+    for order in (1, 2):
+        est, real = estimated_dofs(case, order), _dofs(mesh, order)
+        assert abs(est / real - 1) < 0.30, (fixture, order, est, real)
+
+
+def test_model_too_large_for_the_machine_is_refused_at_validation(tmp, monkeypatch):
+    from ropefem.schema import CaseError
+
+    monkeypatch.setenv("ROPEFEM_MEMORY_BYTES", "1e6")
+    with pytest.raises(CaseError) as err:
+        _case(tmp, "big", 'kind = "straight"\nlength_m = 0.008', "elements_per_diameter = 3")
+    msg = str(err.value)
+    assert msg.startswith("mesh.elements_per_diameter: model too large: about ") and "GiB estimated" in msg, msg

@@ -17,16 +17,6 @@ from ropefem.cli import main
 DATA = Path(__file__).parent / "data" / "pipeline"
 
 
-@pytest.fixture
-def fakes(tmp_path, monkeypatch):
-    fake_dir = tmp_path / "fake"
-    fake_dir.mkdir()
-    monkeypatch.setenv("ROPEFEM_STAGES", "pipeline_fakes")
-    monkeypatch.setenv("ROPEFEM_FAKE_DIR", str(fake_dir))
-    monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / "cache"))
-    return fake_dir
-
-
 def _solves(fake_dir: Path) -> int:
     log = fake_dir / "solves.log"
     return len(log.read_text().splitlines()) if log.exists() else 0
@@ -51,7 +41,7 @@ def test_run_full_pipeline_layout(fakes, tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert "![" in report and "figures/von_mises.png" in report and "| layer |" in report
     assert "max von Mises at top level (MPa)" in printed  # summary table on the terminal
-    assert not list(tmp_path.glob(".out.tmp-*"))          # staging folder published, not left behind
+    assert not list(tmp_path.glob(".out.ropefem-*"))          # staging folder published, not left behind
 
 
 def test_rerun_reuses_cache_and_is_byte_identical(fakes, tmp_path):
@@ -153,7 +143,7 @@ def test_failing_stage_is_one_line_and_leaves_nothing(fakes, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 1 and "\n" not in err
     assert err.startswith("ropefem run: FE solve at 1 load level(s) failed: RuntimeError: fake solver diverged")
-    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
+    assert not out.exists() and not list(tmp_path.glob(".out.ropefem-*"))
 
 
 def test_real_full_pipeline_with_load_history(tmp_path, monkeypatch):

@@ -10,10 +10,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import add_output_arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("batch", help="batch file (TOML): base_case + [sweep]")
-    p.add_argument("--out", default=None, help="output folder (default results/batch-<name>)")
+    add_output_arguments(p, required=False, default="results/batch-<name>")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="use this running dask scheduler instead of an embedded local cluster")
     p.add_argument("--workers", type=int, default=2,
@@ -39,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / f"batch-{batch.name}"
     try:
         res = run_batch(batch, out, scheduler=args.scheduler, workers=args.workers, dashboard=args.dashboard,
-                        cache_dir=args.cache)
+                        cache_dir=args.cache, overwrite=args.overwrite)
     except StageUnavailable as exc:
         print(f"ropefem batch: {exc}", file=sys.stderr)
         return 3

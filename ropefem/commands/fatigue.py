@@ -11,36 +11,34 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from . import add_output_arguments
+
+FATIGUE_WRITES = ("fatigue.json", "fe_levels.json")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", help="strand case file (TOML) with [rope], [fatigue], [duty_cycle]")
-    p.add_argument("--out", required=True, help="output folder (fatigue.json, *.png, fe_levels.json)")
+    add_output_arguments(p)
     p.add_argument("--loads", default=None, help="loads.csv load history (overrides [duty_cycle])")
     p.add_argument("--cache", default=None, help="mesh cache folder (default: $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
-    from dynamics.history import LoadHistory
+    from ropefem.folders import refuse_special
+    from ropefem.pipeline import _read_loads_csv, load_source
     from ropefem.schema import CaseError
 
-    base = Path(case["_path"]).parent
-    dc = case["duty_cycle"]
-    csv = Path(loads) if loads else (base / dc["loads_csv"] if dc["loads_csv"] else None)
-    if csv is not None:
-        if not csv.is_file():
-            raise CaseError("duty_cycle.loads_csv", str(csv), "an existing loads.csv file", "no such file")
-        try:
-            return LoadHistory.read_csv(csv)
-        except (ValueError, IndexError) as exc:
-            raise CaseError("duty_cycle.loads_csv", str(csv), "a loads.csv written by ropefem dynamics",
-                            f"unreadable load history ({str(exc).splitlines()[0]}):") from None
-    if not dc["machine_case"]:
+    if loads:
+        refuse_special(Path(loads), "--loads", loads)
+        return _read_loads_csv(Path(loads).resolve())
+    source = load_source(case)       # paths resolved and checked, the machine case validated
+    if source is None:
         raise CaseError("duty_cycle.machine_case", "", "a machine case file or duty_cycle.loads_csv",
                         "no load history given:")
-    from ropefem.case import load_machine_case
-    machine = load_machine_case(base / dc["machine_case"])
-    return _simulate()(machine, progress=show)
+    if source["kind"] == "csv":
+        return _read_loads_csv(Path(source["_path"]))
+    return _simulate()(source["machine"], progress=show)
 
 
 def _simulate() -> Any:
@@ -61,6 +59,7 @@ def _simulate() -> Any:
 def run(args: argparse.Namespace) -> int:
     from ropefem.case import load_case
     from ropefem.fatigue import assess, load_levels
+    from ropefem.folders import claim_output, output_folder
     from ropefem.io import write_json
     from ropefem.progress import set_quiet, status
 
@@ -68,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         set_quiet(True)
     show = not args.quiet
     case = load_case(args.case)
+    claim = claim_output(args.out, "fatigue", overwrite=args.overwrite, writes=FATIGUE_WRITES)
     history = _history(case, args.loads, show)
     levels = load_levels(case, history)            # CaseError here stops before any output
     status(f"fatigue: FE at {len(levels)} model-strand tensions {', '.join(f'{t:.4g}' for t in levels)} N")
@@ -81,8 +81,9 @@ def run(args: argparse.Namespace) -> int:
         solutions[t] = solve_case(case, mesh, axial_force_N=t, progress=show, warm=warm).results
     report = assess(case, history, solutions, progress=show)
     out = Path(args.out)
-    report.write(out)
-    write_json(out / "fe_levels.json", {f"{t:.1f}": solutions[t] for t in levels})
+    with output_folder(claim, case=case["name"]) as tmp:
+        report.write(tmp)
+        write_json(tmp / "fe_levels.json", {f"{t:.1f}": solutions[t] for t in levels})
     g = report.data["governing"]
     if g is None:
         status("fatigue: no wire life reported (elastic hot-spot stresses above yield); see fatigue.json flags")

@@ -4,26 +4,34 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import add_output_arguments
+
+
+MESH_WRITES = ("mesh.msh", "mesh.vtu", "mesh_p2.npz", "mesh.json")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", help="strand case file (TOML)")
-    p.add_argument("--out", required=True, help="output folder for mesh.msh, mesh.vtu, mesh.json")
+    add_output_arguments(p)
     p.add_argument("--cache", default=None, help="cache folder (default: $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def run(args: argparse.Namespace) -> int:
     from ..case import load_case
+    from ..folders import claim_output, output_folder
     from ..progress import set_quiet
 
     if args.quiet:
         set_quiet(True)
     case = load_case(args.case)          # validates everything (exit 2) before any output
+    claim = claim_output(args.out, "mesh", overwrite=args.overwrite, writes=MESH_WRITES)
     from geometry import build_mesh
 
     mesh = build_mesh(case, cache_dir=Path(args.cache) if args.cache else None, progress=not args.quiet)
     out = Path(args.out)
-    mesh.write(out)
+    with output_folder(claim, case=case["name"]) as tmp:
+        mesh.write(tmp)
     i = mesh.info
     vol = i["max_volume_rel_error"] * 100
     vol2 = i["quadratic_geometry"]["max_volume_rel_error"] * 100

@@ -4,6 +4,8 @@ Validates everything first (case file, machine case, load similitude): on invali
 prints one line and exits with 2, leaving no output folder.  A stage missing from this build
 stops the run with exit code 3 and a message naming it; a stage that fails while running
 (e.g. a diverging solve) gives exit code 1, one line naming the stage, and no output folder.
+The output folder must be new, empty or written by ropefem (``--overwrite``: also beside other
+files, which are kept); see :mod:`ropefem.folders`.
 """
 from __future__ import annotations
 
@@ -12,10 +14,12 @@ import os
 import sys
 from pathlib import Path
 
+from . import add_output_arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", help="strand case file (TOML)")
-    p.add_argument("--out", default=None, help="output folder (default results/<case name>)")
+    add_output_arguments(p, required=False, default="results/<case name>")
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines (also ROPEFEM_QUIET=1)")
     p.add_argument("--cache", default=None, help="artifact cache folder (default $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--no-render", action="store_true", help="skip the PNG renders")
@@ -27,6 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..batch import load_case_with
+    from ..folders import claim_output
     from ..progress import quiet, set_quiet
     from .. import pipeline
     from ..report import summary_table
@@ -35,9 +40,10 @@ def run(args: argparse.Namespace) -> int:
         set_quiet(True)
     case = load_case_with(args.case, args.set)
     out = Path(args.out) if args.out else Path("results") / case["name"]
+    claim = claim_output(out, "run", overwrite=args.overwrite, writes=pipeline.RUN_WRITES)  # before any work
     try:
         prep = pipeline.prepare(case, args.stages, args.cache, progress=not quiet())
-        res = pipeline.run_case(case, out, stages=args.stages, cache_dir=args.cache, render=not args.no_render,
+        res = pipeline.run_case(case, claim, stages=args.stages, cache_dir=args.cache, render=not args.no_render,
                                 progress=not quiet(), prepared=prep)
     except pipeline.StageUnavailable as exc:
         print(f"ropefem run: {exc}", file=sys.stderr)

@@ -4,10 +4,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import add_output_arguments
+
+SOLVE_WRITES = ("solution.vtu", "contact.vtu", "results.json", "timings.json")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", help="strand case file (TOML)")
-    p.add_argument("--out", required=True, help="output folder")
+    add_output_arguments(p)
     p.add_argument("--force", type=float, default=None, help="axial force (N), overrides [load].axial_force_N")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--no-vtu", action="store_true", help="skip the VTU files (results.json only)")
@@ -15,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ropefem.case import load_case
+    from ropefem.folders import claim_output, output_folder
     from ropefem.progress import set_quiet, status
     from ropefem.schema import CaseError
 
@@ -26,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
     ld = case["load"]
     if args.force is None and ld["axial_force_N"] is None and ld["axial_displacement_m"] is None:
         raise CaseError("load.axial_force_N", None, "a force (N), load.axial_displacement_m or --force", "missing load")
+    claim = claim_output(args.out, "solve", overwrite=args.overwrite, writes=SOLVE_WRITES)
     from geometry import build_mesh
 
     from ropefem.fem import solve_case
@@ -43,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.no_vtu:
         sol.basis = None
-    sol.write(out)
+    with output_folder(claim, case=case["name"]) as tmp:
+        sol.write(tmp)
     status(f"solve: wrote {out}/results.json")
     return 0

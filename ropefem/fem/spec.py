@@ -1,6 +1,7 @@
 """Case-file tables read by the FE stage: ``[material]``, ``[load]``, ``[contact]``, ``[solver]``."""
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from ropefem.schema import Bool, Int, Num, Section, Str
@@ -49,6 +50,39 @@ SOLVER = Section({
 }, default={}, doc="solver settings")
 
 
+#: peak memory of a whole run per DOF on the iterative (AMG) path: make case-1x36, 1,137,102 P2 DOFs,
+#: 6.50 GB peak (docs/fem-contact.md) = 5.7 kB/DOF, rounded up
+BYTES_PER_DOF = 6000.0
+
+
+def machine_memory_bytes() -> float:
+    """Memory of this machine (``/proc/meminfo`` MemTotal), or ``$ROPEFEM_MEMORY_BYTES``."""
+    env = os.environ.get("ROPEFEM_MEMORY_BYTES")
+    if env:
+        return float(env)
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemTotal:"):
+                    return float(line.split()[1]) * 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def check_size(case: dict[str, Any]) -> None:
+    """Refuse, before any work, a model whose estimated memory exceeds the machine's."""
+    from geometry.spec import estimated_dofs
+    from ropefem.schema import CaseError
+
+    dofs = estimated_dofs(case, case["solver"]["order"])
+    need, have = BYTES_PER_DOF * dofs, machine_memory_bytes()
+    if need > have:
+        raise CaseError("mesh.elements_per_diameter", case["mesh"]["elements_per_diameter"],
+                        f"a mesh whose estimated memory fits this machine ({have / 2**30:.1f} GiB)",
+                        f"model too large: about {dofs / 1e6:.2g} M DOFs, {need / 2**30:.1f} GiB estimated, for")
+
+
 def check(case: dict[str, Any]) -> None:
     """Cross-field checks of the FE tables."""
     from ropefem.schema import CaseError
@@ -65,3 +99,4 @@ def check(case: dict[str, Any]) -> None:
     if mat["yield_strength_Pa"] > mat["tensile_strength_Pa"]:
         raise CaseError("material.yield_strength_Pa", mat["yield_strength_Pa"],
                         f"<= material.tensile_strength_Pa ({mat['tensile_strength_Pa']:g} Pa)", "yield above tensile strength")
+    check_size(case)

@@ -1,0 +1,644 @@
+"""Folders ropefem owns: claiming, locking, staging and publishing output folders.
+
+Every command that writes a folder (``run``, ``mesh``, ``solve``, ``dynamics``, ``fatigue``,
+``batch``) goes through this module, and so does the artifact cache:
+
+* **Ownership.** A folder ropefem publishes carries :data:`MARKER` (``.ropefem.json``), which
+  names the command, the case and every file ropefem wrote there (with its size and mtime; a
+  file that changed since counts as the user's, except hard links of sealed cache files).
+  ropefem writes only into a new or empty folder or one that carries the marker; a folder
+  holding anything else is refused before any work (:func:`claim_output`) unless
+  ``overwrite=True``, and even then the files ropefem did not write are kept, never deleted.
+  The working directory, the home directory, ``/`` and any folder above the working directory
+  are refused outright, and so is an output path that is itself a symbolic link.
+* **Staging and publishing.** The new folder is assembled under a temporary name beside the
+  target (:func:`output_folder`), the files to keep are hard-linked into it, and it is then
+  swapped with the old one in one ``renameat2(RENAME_EXCHANGE)`` system call: at every instant
+  the target is the complete old folder or the complete new one.  Where the kernel or the
+  filesystem cannot exchange, two renames are used and an interrupted publish is rolled back
+  by the next command that touches the folder (:func:`recover`).
+* **Removal.** ropefem removes only what it wrote: a folder it staged, the files a marker
+  lists (unchanged since), and hard links of kept files that also stand in the new folder.
+* **Locking.** One process at a time writes an output folder; a second one is refused.
+* **Permissions.** Files and folders get the modes of the user's umask, like any file the user
+  creates (temporary files start private; they are opened up before they are published).
+"""
+from __future__ import annotations
+
+import ctypes
+import errno
+import fcntl
+import json
+import os
+import shutil
+import signal
+import stat
+import tempfile
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+
+from .io import dir_mode, file_mode, write_json
+from .schema import CaseError
+
+__all__ = ["MARKER", "OutputClaim", "claim_output", "output_folder", "recover", "file_lock",
+           "staged", "publish_dir", "link_tree", "file_mode", "dir_mode", "make_dir",
+           "private_tempdir_mode", "refuse_special", "fault_point", "BusyError", "refused_place", "read_marker",
+           "recover_leftovers", "claim_batch_folder",
+           "check_free_space", "min_free_bytes", "remove_owned"]
+
+#: marker file of every folder ropefem publishes (JSON: command, case, files)
+MARKER = ".ropefem.json"
+#: present in a staging folder until its marker is written: everything in it is ropefem's
+STAGING_FLAG = ".ropefem-staging"
+_TMP_TAG = ".ropefem-tmp-"
+_OLD_TAG = ".ropefem-old-"
+_LOCK_TAG = ".ropefem-lock"
+#: lock file of a batch, inside its folder
+BATCH_LOCK = ".batch.lock"
+
+_RENAME_NOREPLACE, _RENAME_EXCHANGE, _AT_FDCWD = 1, 2, -100
+
+
+class BusyError(CaseError):
+    """Another ropefem process is writing the same folder."""
+
+
+# ----------------------------------------------------------------------------- permissions
+
+def private_tempdir_mode(path: Path) -> Path:
+    """``mkdtemp`` makes folders 0700: give ``path`` the umask's mode, as ``mkdir`` would."""
+    os.chmod(path, dir_mode())
+    return path
+
+
+def make_dir(path: Path) -> Path:
+    """``mkdir -p`` (modes from the umask)."""
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+# ----------------------------------------------------------------------------- fault injection
+
+def fault_point(name: str) -> None:
+    """Kill this process (SIGKILL) here when ``$ROPEFEM_FAULT`` names this point (tests only)."""
+    if os.environ.get("ROPEFEM_FAULT") == name:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+# ----------------------------------------------------------------------------- rename primitives
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2(src, dst, flags)``; False where the kernel, libc or filesystem lacks it (or
+    ``$ROPEFEM_RENAME_EXCHANGE=0`` asks for the two-rename fallback, for its tests)."""
+    fn = getattr(_libc(), "renameat2", None)
+    if fn is None or os.environ.get("ROPEFEM_RENAME_EXCHANGE") == "0":
+        return False
+    if fn(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+_LIBC: Any = None
+
+
+def _libc() -> Any:
+    global _LIBC
+    if _LIBC is None:
+        try:
+            _LIBC = ctypes.CDLL(None, use_errno=True)
+        except OSError:
+            _LIBC = False
+    return _LIBC or object()
+
+
+def _move_new(src: Path, dst: Path) -> None:
+    """Rename ``src`` to ``dst``, which must not exist (never replaces a folder that appeared)."""
+    if not _renameat2(src, dst, _RENAME_NOREPLACE):
+        if dst.exists() or dst.is_symlink():
+            raise FileExistsError(errno.EEXIST, "appeared while publishing", str(dst))
+        os.rename(src, dst)
+
+
+# ----------------------------------------------------------------------------- scanning
+
+def _walk(root: Path) -> tuple[list[str], list[str]]:
+    """(entries that are not folders, folders) below ``root``, relative POSIX paths; links are
+    listed, never followed."""
+    files: list[str] = []
+    dirs: list[str] = []
+    for top, dnames, fnames in os.walk(root, followlinks=False):
+        rel = Path(top).relative_to(root)
+        for d in list(dnames):
+            if os.path.islink(os.path.join(top, d)):   # a link to a folder is an entry, not a folder
+                dnames.remove(d)
+                fnames.append(d)
+            else:
+                dirs.append((rel / d).as_posix())
+        files += [(rel / f).as_posix() for f in fnames]
+    return sorted(files), sorted(dirs)
+
+
+def _stamp(path: Path) -> list[int]:
+    st = path.lstat()
+    return [st.st_size, st.st_mtime_ns]
+
+
+def read_marker(folder: Path) -> dict[str, Any] | None:
+    """The marker of ``folder`` (None when absent or not ropefem's)."""
+    path = folder / MARKER
+    try:
+        if not stat.S_ISREG(path.lstat().st_mode):
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if not isinstance(data, dict) or data.get("tool") != "ropefem" or not isinstance(data.get("files", {}), dict):
+        return None
+    return data
+
+
+def _owned(folder: Path, marker: dict[str, Any] | None) -> set[str]:
+    """Files of ``folder`` that ropefem wrote and nobody changed since (size and mtime as listed)."""
+    if marker is None:
+        return set()
+    owned = {MARKER}
+    for rel, st in marker.get("files", {}).items():
+        try:
+            # a file shared with the cache (hard link) is owned by being listed: the cache's seal
+            # guards its content, and a damaged cache entry must not block the run that repairs it
+            if _stamp(folder / rel) == list(st[:2]) or (len(st) > 2 and st[2] and (folder / rel).is_file()):
+                owned.add(rel)
+        except (OSError, TypeError):
+            continue
+    return owned
+
+
+def _foreign(folder: Path) -> tuple[list[str], list[str], dict[str, Any] | None]:
+    """(entries ropefem did not write, folders holding none of ropefem's files, marker)."""
+    marker = read_marker(folder)
+    owned = _owned(folder, marker)
+    files, dirs = _walk(folder)
+    foreign = [f for f in files if f not in owned]
+    keep_dirs = [d for d in dirs if not any(o.startswith(d + "/") for o in owned)]
+    return foreign, keep_dirs, marker
+
+
+# ----------------------------------------------------------------------------- claiming
+
+def refused_place(final: Path) -> str | None:
+    """Why ``final`` (absolute) may never be written by ropefem, or None."""
+    cwd = Path.cwd().resolve()
+    try:
+        home: Path | None = Path.home().resolve()
+    except RuntimeError:   # no home directory known
+        home = None
+    if final == Path(final.anchor):
+        return "the root folder"
+    if home is not None and final == home:
+        return "the home directory"
+    if final == cwd:
+        return "the working directory"
+    if final in cwd.parents:
+        return "a folder above the working directory"
+    return None
+
+
+def _absolute(folder: str | os.PathLike) -> Path:
+    """``folder`` made absolute with its parent resolved but its last part kept (so a link there
+    is seen as a link)."""
+    p = Path(os.path.abspath(os.fspath(folder)))
+    if p.name in ("", ".", ".."):
+        return p.resolve()
+    return p.parent.resolve() / p.name
+
+
+@dataclass
+class OutputClaim:
+    """An output folder checked before any work: where, for which command, what to keep."""
+
+    path: Path                      # absolute; its parent resolved
+    command: str
+    overwrite: bool = False
+    option: str = "--out"
+    keep: list[str] = field(default_factory=list)   # files ropefem did not write (kept)
+
+
+def _describe(names: Sequence[str], n: int = 3) -> str:
+    shown = ", ".join(names[:n])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > n else "")
+
+
+_ALLOWED = ("a new or empty folder, or one ropefem wrote (it holds .ropefem.json); --overwrite writes "
+            "beside other files and keeps them")
+
+
+def _checked_path(folder: str | os.PathLike, option: str) -> Path:
+    """``folder`` made absolute; :class:`CaseError` for a place ropefem never writes, a link, a file."""
+    final = _absolute(folder)
+    place = refused_place(final)
+    if place is not None:
+        raise CaseError(option, str(folder), "a folder below the working directory or elsewhere, not " + place,
+                        f"refused as an output folder ({place})")
+    if final.is_symlink():
+        raise CaseError(option, str(folder), "a real folder (ropefem does not write through symbolic links)",
+                        "is a symbolic link")
+    if final.exists() and not final.is_dir():
+        raise CaseError(option, str(folder), _ALLOWED, "exists and is not a folder")
+    return final
+
+
+def min_free_bytes() -> int:
+    """Free space an output or cache folder's device must have before work starts
+    (``$ROPEFEM_MIN_FREE_BYTES``, default 64 MiB)."""
+    try:
+        return max(0, int(os.environ.get("ROPEFEM_MIN_FREE_BYTES", 64 << 20)))
+    except ValueError:
+        return 64 << 20
+
+
+def check_free_space(final: Path, option: str, shown: Any) -> None:
+    """:class:`CaseError` when the device of ``final`` has less than :func:`min_free_bytes` free."""
+    need = min_free_bytes()
+    probe = final
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    free = shutil.disk_usage(probe).free
+    if free < need:
+        raise CaseError(option, str(shown), f"a folder on a device with at least {need / 2**20:.0f} MiB free "
+                        "($ROPEFEM_MIN_FREE_BYTES)", f"only {free / 2**20:.2f} MiB free on its device:")
+
+
+def claim_output(folder: str | os.PathLike, command: str, *, overwrite: bool = False, option: str = "--out",
+                 writes: Sequence[str] = ()) -> OutputClaim:
+    """Check that ropefem may write ``folder`` (before any work); :class:`CaseError` if not.
+
+    ``writes``: the top-level names the command writes; a file ropefem did not write there is
+    refused even with ``overwrite`` (it would be replaced).
+    """
+    final = _checked_path(folder, option)
+    check_free_space(final, option, folder)
+    claim = OutputClaim(path=final, command=command, overwrite=overwrite, option=option)
+    if not final.exists():
+        return claim
+    foreign, _, marker = _foreign(final)
+    clash = [f for f in foreign if f.split("/", 1)[0] in set(writes)]
+    if clash:
+        raise CaseError(option, str(folder), "a folder without files of its own where ropefem writes its outputs "
+                        f"({', '.join(sorted(writes))}); move them or choose another folder",
+                        f"holds files ropefem did not write (or that changed since) in its output places "
+                        f"({_describe(clash)})")
+    accepted = set(marker.get("kept", [])) if marker else set()   # kept by an earlier --overwrite
+    new = [f for f in foreign if f not in accepted]
+    if new and not overwrite:
+        raise CaseError(option, str(folder), _ALLOWED, f"holds {len(new)} file(s) ropefem did not write "
+                        f"({_describe(new)})")
+    claim.keep = foreign
+    return claim
+
+
+# ----------------------------------------------------------------------------- locking
+
+@contextmanager
+def _folder_lock(final: Path, option: str) -> Iterator[None]:
+    """Exclusive, non-blocking lock of ``final`` (a lock file beside it, removed afterwards)."""
+    path = final.parent / f".{final.name}{_LOCK_TAG}"
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise BusyError(option, str(final), "a folder no other ropefem process is writing",
+                            "another ropefem process is writing this folder") from None
+        try:   # the holder before us may have removed the file after we opened it: lock the new one
+            same = os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield
+    finally:
+        try:
+            os.unlink(path)
+        finally:
+            os.close(fd)
+
+
+# ----------------------------------------------------------------------------- publishing
+
+def _new_staging(final: Path) -> Path:
+    make_dir(final.parent)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{_TMP_TAG}", dir=final.parent))
+    private_tempdir_mode(tmp)
+    (tmp / STAGING_FLAG).touch()
+    return tmp
+
+
+def _write_marker(tmp: Path, claim: OutputClaim, info: dict[str, Any]) -> None:
+    from . import __version__
+
+    files, _ = _walk(tmp)
+    listed = {f: [*_stamp(tmp / f), int((tmp / f).lstat().st_nlink > 1)] for f in files
+              if f not in (STAGING_FLAG, MARKER)}
+    write_json(tmp / MARKER, {"tool": "ropefem", "version": __version__, "command": claim.command,
+                              **info, "files": listed, "kept": sorted(claim.keep)})
+
+
+def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[str], option: str) -> None:
+    """Hard-link the files ``keep`` (ropefem did not write them) from ``final`` into ``tmp``."""
+    for d in keep_dirs:
+        (tmp / d).mkdir(parents=True, exist_ok=True)
+        shutil.copystat(final / d, tmp / d, follow_symlinks=False)
+    for rel in keep:
+        dst = tmp / rel
+        if dst.exists() or dst.is_symlink():
+            raise CaseError(option, str(final), "a folder without files of its own where ropefem writes",
+                            f"holds a file ropefem did not write at one of its output paths ({rel})")
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(final / rel, dst, follow_symlinks=False)
+        except OSError as exc:
+            raise CaseError(option, str(final), "a folder on a filesystem with hard links, or a new folder",
+                            f"cannot keep {rel} beside the new output ({exc.strerror})") from None
+
+
+def _discard(old: Path, final: Path) -> list[str]:
+    """Remove what ropefem wrote in ``old`` (a replaced or abandoned folder); returns what is
+    left (files that are neither ropefem's nor kept in ``final``) - those stay where they are."""
+    if (old / STAGING_FLAG).exists():   # never published, holds only ropefem's files
+        shutil.rmtree(old, ignore_errors=True)
+        return []
+    owned = _owned(old, read_marker(old))
+    files, dirs = _walk(old)
+    left = []
+    for rel in files:
+        if rel == MARKER:
+            continue
+        path = old / rel
+        if rel in owned or _same_inode(path, final / rel):
+            path.unlink()
+            fault_point("publish:removing-old")
+        else:
+            left.append(rel)
+    if not left:
+        (old / MARKER).unlink(missing_ok=True)
+    for d in sorted(dirs, key=lambda s: -s.count("/")):
+        try:
+            (old / d).rmdir()
+        except OSError:
+            pass
+    try:
+        old.rmdir()
+    except OSError:
+        pass
+    return left
+
+
+def _same_inode(a: Path, b: Path) -> bool:
+    try:
+        sa, sb = a.lstat(), b.lstat()
+    except OSError:
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def recover(final: Path) -> None:
+    """Finish or roll back an interrupted publish of ``final`` and drop abandoned staging folders.
+
+    With the two-rename fallback a kill between the renames leaves ``final`` missing and the
+    old folder under a temporary name: it is put back.  Leftover staging folders and replaced
+    folders beside ``final`` are removed (only what ropefem wrote in them).
+    """
+    parent = final.parent
+    if not parent.is_dir():
+        return
+    olds = sorted(parent.glob(f".{final.name}{_OLD_TAG}*"))
+    if not (final.exists() or final.is_symlink()) and olds:
+        os.rename(olds[-1], final)
+        olds = olds[:-1]
+    for p in [*olds, *parent.glob(f".{final.name}{_TMP_TAG}*")]:
+        if p.is_dir() and not p.is_symlink() and (read_marker(p) is not None or (p / STAGING_FLAG).exists()
+                                                  or not any(p.iterdir())):
+            _discard(p, final)
+
+
+def _swap(tmp: Path, final: Path) -> Path | None:
+    """Put ``tmp`` at ``final``; returns where the old folder now is (None if there was none)."""
+    if not final.exists():
+        _move_new(tmp, final)
+        return None
+    fault_point("publish:before-exchange")
+    if _renameat2(tmp, final, _RENAME_EXCHANGE):
+        fault_point("publish:after-exchange")
+        return tmp
+    old = Path(tempfile.mkdtemp(prefix=f".{final.name}{_OLD_TAG}", dir=final.parent))
+    os.rmdir(old)
+    os.rename(final, old)
+    fault_point("publish:between-renames")
+    os.rename(tmp, final)
+    fault_point("publish:after-exchange")
+    return old
+
+
+@contextmanager
+def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
+    """Yield a staging folder for ``claim``; on success publish it at ``claim.path`` atomically.
+
+    ``info`` goes into the marker (e.g. ``case=``, ``case_id=``).  On an exception the staging
+    folder is dropped and the old folder stays as it was.  Files that appear in the old folder
+    while the command runs are kept like the others.
+    """
+    final = claim.path
+    make_dir(final.parent)
+    with _folder_lock(final, claim.option):
+        recover(final)
+        if final.exists():   # check again under the lock: another process may have written it
+            claim = claim_output(final, claim.command, overwrite=claim.overwrite, option=claim.option)
+        tmp = _new_staging(final)
+        try:
+            yield tmp
+            keep, keep_dirs = _foreign(final)[:2] if final.exists() else ([], [])
+            claim.keep = keep
+            _write_marker(tmp, claim, info)
+            (tmp / STAGING_FLAG).unlink()
+            if keep or keep_dirs:
+                _link_kept(final, tmp, keep, keep_dirs, claim.option)
+            old = _swap(tmp, final)
+            if old is not None:
+                left = _discard(old, final)
+                if left:
+                    from .progress import status
+
+                    status(f"kept {len(left)} file(s) that appeared in {final} while it was written, in {old}")
+        finally:
+            if tmp.exists() and (tmp / STAGING_FLAG).exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+            elif tmp.exists():
+                _discard(tmp, final)
+
+
+def recover_leftovers(parent: Path) -> None:
+    """:func:`recover` every output folder in ``parent`` that an interrupted publish left traces of."""
+    if not parent.is_dir():
+        return
+    names = set()
+    for p in parent.iterdir():
+        for tag in (_TMP_TAG, _OLD_TAG):
+            if p.name.startswith(".") and tag in p.name:
+                names.add(p.name[1:p.name.index(tag)])
+    for name in sorted(names):
+        recover(parent / name)
+
+
+def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool = False,
+                       create: bool = True) -> Path:
+    """Check (and with ``create``, mark) the output folder of a batch; returns its absolute path.
+
+    A batch writes its folder case by case and deletes nothing, so the rule is: a new or empty
+    folder, or one marked by a batch; anything else needs ``overwrite`` (other files are kept).
+    """
+    final = _checked_path(folder, "--out")
+    check_free_space(final, "--out", folder)
+    marker = read_marker(final) if final.is_dir() else None
+    if marker is not None and marker.get("command") == "batch":
+        return final
+    if marker is not None and not overwrite:
+        raise CaseError("--out", str(folder), "a new or empty folder, or one a batch wrote; --overwrite writes "
+                        "beside the other files and keeps them",
+                        f"holds the output of 'ropefem {marker.get('command')}'")
+    files = [f for f in (_walk(final)[0] if final.is_dir() else []) if f != BATCH_LOCK]
+    if files and not overwrite:
+        raise CaseError("--out", str(folder), "a new or empty folder, or one a batch wrote (it holds .ropefem.json); "
+                        "--overwrite writes beside other files and keeps them",
+                        f"holds {len(files)} file(s) ropefem did not write ({_describe(files)})")
+    if create:
+        make_dir(final)
+        write_json(final / MARKER, {"tool": "ropefem", "command": "batch", "batch": batch, "files": {},
+                                    "kept": sorted(files)})
+    return final
+
+
+def remove_owned(root: Path) -> list[str]:
+    """Remove what ropefem wrote below ``root``: every output folder by its marker (a batch
+    folder by its layout, its cases by theirs); returns the paths left (not ropefem's)."""
+    left: list[str] = []
+    if not root.is_dir() or root.is_symlink():
+        return [str(root)] if root.exists() else []
+    marker = read_marker(root)
+    if marker is not None and marker.get("command") == "batch":
+        for name in (BATCH_LOCK, "manifest.jsonl", "batch.json", "summary.csv"):
+            (root / name).unlink(missing_ok=True)
+        for sub, pattern in (("plots", "*.png"), (".accounting", "*.json")):
+            for f in (root / sub).glob(pattern):
+                f.unlink()
+            _rmdir(root / sub)
+        recover_leftovers(root / "cases")
+        for case in sorted((root / "cases").glob("*")) if (root / "cases").is_dir() else []:
+            left += remove_owned(case)
+        _rmdir(root / "cases")
+        (root / MARKER).unlink(missing_ok=True)
+    elif marker is not None:
+        left += [str(root / f) for f in _discard(root, root / ".ropefem-nothing")]
+        (root / MARKER).unlink(missing_ok=True)
+    else:
+        recover_leftovers(root)
+        for child in sorted(root.iterdir()):
+            if child.is_dir() and not child.is_symlink() and (read_marker(child) or child.name.endswith(_LOCK_TAG)):
+                left += remove_owned(child)
+            elif not child.name.endswith(_LOCK_TAG):
+                left.append(str(child))
+    _rmdir(root)
+    return left
+
+
+def _rmdir(path: Path) -> None:
+    try:
+        path.rmdir()
+    except OSError:
+        pass
+
+
+# ----------------------------------------------------------------------------- cache entries
+
+@contextmanager
+def file_lock(path: Path) -> Iterator[None]:
+    """Exclusive advisory lock (``flock``) on ``path`` (kept in the cache); blocks until free."""
+    make_dir(path.parent)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
+def publish_dir(staging: Path, final: Path) -> Path:
+    """Put the finished folder ``staging`` at ``final`` atomically; the folder it replaces (a
+    cache entry: ropefem's alone) is removed."""
+    old = _swap(staging, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+@contextmanager
+def staged(final: Path) -> Iterator[Path]:
+    """Yield a temporary folder beside ``final`` (a cache entry); publish it on success.
+
+    Call it holding the entry's :func:`file_lock`: staging folders of the same entry that a
+    killed process left behind are removed first.
+    """
+    make_dir(final.parent)
+    for left in final.parent.glob(f".{final.name}{_TMP_TAG}*"):
+        shutil.rmtree(left, ignore_errors=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{_TMP_TAG}", dir=final.parent))
+    private_tempdir_mode(tmp)
+    try:
+        yield tmp
+        publish_dir(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def link_tree(src: Path, dst: Path) -> None:
+    """Copy ``src`` into ``dst`` with hard links where possible (cached files are never modified
+    in place - every writer replaces them atomically - so sharing inodes is safe)."""
+    make_dir(dst)
+    for item in sorted(src.iterdir()):
+        target = dst / item.name
+        if item.is_dir():
+            link_tree(item, target)
+            continue
+        try:
+            os.link(item, target)
+        except OSError:
+            shutil.copy2(item, target)
+
+
+def refuse_special(path: Path, key: str, value: Any) -> None:
+    """:class:`CaseError` unless ``path`` is a regular file this process can read."""
+    allowed = "a readable regular file (a relative path starts at the case file's folder)"
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise CaseError(key, value, allowed, "no such file") from None
+    except OSError as exc:
+        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise CaseError(key, value, allowed, "is a folder")
+    if not stat.S_ISREG(st.st_mode):
+        raise CaseError(key, value, allowed, "not a regular file (a device, pipe or socket)")
+    try:
+        with open(path, "rb") as fh:
+            fh.read(1)
+    except OSError as exc:
+        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None
