@@ -50,7 +50,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from .case import read_toml, strand_case_spec
 from .io import atomic_path, write_json, write_text
-from .folders import BATCH_LOCK, claim_batch_folder, recover_leftovers, refuse_special
+from .folders import BATCH_LOCK, claim_batch_folder, fault_point, recover_leftovers, refuse_special
 from .schema import Bool, CaseError, Int, Name, Section, Str, Table, validate
 
 __all__ = ["Batch", "BATCH_SPEC", "load_batch", "set_key", "execute_case", "run_batch", "case_status",
@@ -281,14 +281,15 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     if (final / "results.json").is_file():
         try:
             return json.loads(accounting.read_text())
-        except (OSError, ValueError):
-            return {"id": task["id"], "skipped": True, "time_s": 0.0}
+        except (OSError, ValueError):   # killed between publishing the case and writing its accounting
+            return _recovered_accounting(out_root, task["id"], final, accounting)
     _manifest_append(out_root / "manifest.jsonl", {"event": "start", "id": task["id"], "pid": os.getpid(),
                                                    "host": socket.gethostname(), "t": time.time()})
     t0, r0 = time.perf_counter(), _usage()
     with _quiet():
         res = run_case(task["case"], final, stages=task["stages"], cache_dir=task["cache_dir"],
                        render=task["render"], report=True, progress=False)
+    fault_point("batch:after-publish")
     use = {k: round(v - r0[k], 3) for k, v in _usage().items()}
     # a small dict: the results are on disk, only the accounting travels back to the client
     stage_s = {k: round(v, 3) for k, v in res.timings.items()
@@ -296,6 +297,22 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     rec = {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "cpu_s": use["cpu_s"],
            "usage": use, "stage_s": stage_s, "pid": os.getpid(), "host": socket.gethostname(),
            "t_start": task_t0, "t_end": time.time()}
+    write_json(accounting, rec)
+    return rec
+
+
+def _recovered_accounting(out_root: Path, cid: str, final: Path, accounting: Path) -> dict[str, Any]:
+    """The accounting of a case whose producing run died right after publishing it: its last
+    ``start`` line (pid, host, start time), its ``timings.json`` (wall time) and the time its
+    results were published; CPU figures are lost.  Stored, so a later re-run reports the same."""
+    start = next((r for r in reversed(read_manifest(out_root)) if r.get("event") == "start" and r.get("id") == cid),
+                 {})
+    try:
+        wall = json.loads((final / "timings.json").read_text()).get("total_s")
+    except (OSError, ValueError):
+        wall = None
+    rec = {"id": cid, "skipped": False, "recovered": True, "time_s": wall, "cpu_s": None, "pid": start.get("pid"),
+           "host": start.get("host"), "t_start": start.get("t"), "t_end": (final / "results.json").stat().st_mtime}
     write_json(accounting, rec)
     return rec
 
@@ -767,7 +784,8 @@ def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: 
                                             "host": result.get("host"), "usage": result.get("usage"),
                                             "stage_s": result.get("stage_s"), "t_start": result.get("t_start"),
                                             "t_end": result.get("t_end"),
-                                            "skipped": bool(result.get("skipped")), "t": time.time()})
+                                            "skipped": bool(result.get("skipped")),
+                                            "recovered": bool(result.get("recovered")), "t": time.time()})
             else:
                 msg = f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"
                 failed[cid] = msg

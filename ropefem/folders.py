@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 from .io import dir_mode, file_mode, write_json
+from .progress import status
 from .schema import CaseError
 
 __all__ = ["MARKER", "OutputClaim", "claim_output", "output_folder", "recover", "file_lock",
@@ -471,11 +472,11 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
             if keep or keep_dirs:
                 _link_kept(final, tmp, keep, keep_dirs, claim.option)
             old = _swap(tmp, final)
+            if keep:
+                status(f"{final}: kept {len(keep)} file(s) ropefem did not write ({_describe(keep)})")
             if old is not None:
                 left = _discard(old, final)
                 if left:
-                    from .progress import status
-
                     status(f"kept {len(left)} file(s) that appeared in {final} while it was written, in {old}")
         finally:
             if tmp.exists() and (tmp / STAGING_FLAG).exists():

@@ -199,3 +199,29 @@ def test_prebuild_builds_each_mesh_once_in_subprocesses(fakes, tmp_path):
     assert len([p for p in (cache / "meshes").iterdir() if not p.name.startswith(".")]) == 2
     _prebuild(batch, range(4), cache, 2, dict(os.environ), False)       # all cached: nothing built
     assert len((fakes / "meshes.log").read_text().split()) == 2
+
+
+def test_kill_between_publishing_a_case_and_its_accounting(fakes, tmp_path):
+    """A worker killed right after it published a case (before .accounting/<id>.json): the task's
+    re-run reports that run (its pid, recovered = true), and does not compute the case again."""
+    from ropefem.batch import execute_case
+
+    b = load_batch(_batch_file(tmp_path, [1000.0]))
+    out = tmp_path / "out"
+    task = {"id": b.ids[0], "case": b.cases[0], "out_root": str(out), "cache_dir": str(tmp_path / "cache"),
+            "stages": "solve", "render": False}
+    from ropefem.folders import claim_batch_folder
+
+    claim_batch_folder(out, "b")
+    code = ("import sys, json; from ropefem.batch import execute_case; "
+            "execute_case(json.loads(sys.stdin.read()))")
+    proc = subprocess.run([sys.executable, "-c", code], input=json.dumps(task), text=True, capture_output=True,
+                          env=dict(os.environ, ROPEFEM_FAULT="batch:after-publish"), timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert (out / "cases" / b.ids[0] / "results.json").is_file()
+    assert not (out / ".accounting" / f"{b.ids[0]}.json").exists()
+    killed_pid = [r["pid"] for r in read_manifest(out) if r["event"] == "start"]
+    rec = execute_case(task)
+    assert rec["recovered"] is True and rec["skipped"] is False and rec["pid"] == killed_pid[0]
+    assert execute_case(task) == rec                      # stored: a later re-run reports the same
+    assert _solve_log(fakes) == [1000.0] and _starts(out)[b.ids[0]] == 1
