@@ -24,11 +24,10 @@ from ropefem.progress import status
 
 from .centreline import Centreline, sampled_interlayer_clearances, sampled_layer_clearances, wire_arc_length
 from .construction import Construction
+from .spec import GEOMETRY_VERSION
 
 __all__ = ["StrandMesh", "build_mesh", "mesh_key", "GEOMETRY_VERSION", "ALGORITHMS"]
 
-#: bump when a code change alters meshes, so cached ones are not reused
-GEOMETRY_VERSION = "2"
 
 #: ``[mesh].algorithm`` -> gmsh ``Mesh.Algorithm3D``
 ALGORITHMS = {"hxt": 10, "delaunay": 1}

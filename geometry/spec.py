@@ -9,6 +9,9 @@ from typing import Any
 
 from ropefem.schema import REQUIRED, Bool, CaseError, Int, Num, Section, Str, Table
 
+#: bump when a code change alters meshes, so cached meshes (and the solutions on them) are not reused
+GEOMETRY_VERSION = "2"
+
 LAYER = Section({
     "n_wires": Int(ge=1, le=200, doc="wires in the layer"),
     "wire_diameter_m": Num("m", ge=1e-4, le=0.05, doc="wire diameter"),

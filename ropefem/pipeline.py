@@ -43,6 +43,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from . import __version__
+from geometry.spec import GEOMETRY_VERSION
+
 from .cache import check_entry, checked_cache, content_hash, default_cache_dir, seal
 from .folders import OutputClaim, claim_output, file_lock, link_tree, output_folder, refuse_special, staged
 from .io import write_json
@@ -165,7 +167,10 @@ def loads_key(source: dict[str, Any]) -> str:
 
 
 def mesh_key(case: dict[str, Any]) -> str:
-    return content_hash("mesh", {k: case[k] for k in ("strand", "placement", "mesh")})
+    """Key of the case's mesh: its geometry tables and the geometry stage's version (a change of
+    the meshing code must not reuse solutions on the old meshes)."""
+    payload = {k: case[k] for k in ("strand", "placement", "mesh")}
+    return content_hash("mesh", {**payload, "geometry_version": GEOMETRY_VERSION})
 
 
 def solution_key(case: dict[str, Any], axial_force_N: float | None) -> str:

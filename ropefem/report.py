@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import html
 import math
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
 from .io import atomic_path, write_text
 
-__all__ = ["summary_rows", "summary_table", "markdown_report", "html_report", "write_report", "plot_history"]
+__all__ = ["answer_rows", "flag_groups", "summary_rows", "summary_table", "markdown_report", "html_report", "write_report", "plot_history"]
 
 
 def _fmt(x: Any, scale: float = 1.0, digits: int = 4) -> str:
@@ -49,9 +50,106 @@ def _fatigue_scalars(fat: dict[str, Any] | None) -> list[tuple[str, str]]:
     return rows
 
 
+_FE_VIA_FATIGUE = re.compile(r"^FE at [-0-9.e+]+ N: where=(?P<where>.*?); quantity=(?P<q>.*?); reason=(?P<r>.*)$")
+_WIRE_PREFIX = re.compile(r"^(?P<where>wire_\d+_\d+): (?P<r>.*)$")
+_NUMBERS = re.compile(r"\[[-0-9.e+, ]+\]")
+
+
+def _flag_parts(flag: Any) -> tuple[str, str, int | None]:
+    """(kind, place, level) of one flag: the fatigue stage's copies of FE flags and per-wire
+    messages fold onto the same kind as the originals."""
+    if isinstance(flag, dict):
+        reason, where, level = str(flag.get("reason") or flag.get("quantity") or ""), str(flag.get("where") or
+                                                                                         flag.get("wire") or ""), None
+        lv = flag.get("level")
+        level = lv if isinstance(lv, int) else None
+    else:
+        reason, where, level = str(flag), "", None
+    m = _FE_VIA_FATIGUE.match(reason) or (None if where else _WIRE_PREFIX.match(reason))
+    if m:
+        reason, where = m.group("r"), m.group("where")
+    return _NUMBERS.sub("[...]", reason), where, level
+
+
+def flag_groups(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """The flags of ``results`` grouped by kind, most places first: ``kind``, ``n_places`` (distinct
+    wires or contact pairs), ``levels``, ``worst`` (the place with the highest Hertz pressure for
+    contact flags, else the one at the highest load level) and ``worst_value_Pa`` where known."""
+    p0 = {"contact " + "/".join(c.get("names") or []): _hertz_p0(c) for c in results.get("contact_pairs") or []}
+    groups: dict[str, dict[str, Any]] = {}
+    for f in results.get("flags") or []:
+        kind, where, level = _flag_parts(f)
+        g = groups.setdefault(kind, {"kind": kind, "places": {}, "levels": set()})
+        if level is not None:
+            g["levels"].add(level)
+        g["places"][where] = max(g["places"].get(where, -1), -1 if level is None else level)
+    out = []
+    for g in groups.values():
+        places = g["places"]
+        valued = {w: p0[w] for w in places if p0.get(w) is not None}
+        if valued:
+            worst = max(valued, key=lambda w: valued[w])
+        else:
+            worst = max(places, key=lambda w: (places[w], w))
+        out.append({"kind": g["kind"], "n_places": len([w for w in places if w]) or len(places),
+                    "levels": sorted(g["levels"]), "worst": worst, "worst_value_Pa": valued.get(worst)})
+    return sorted(out, key=lambda g: (-g["n_places"], g["kind"]))
+
+
+def _hertz_p0(pair: dict[str, Any]) -> float | None:
+    """Hertz peak pressure of a contact pair (Pa): the line-contact value the FE stage gives, or for
+    a crossing p0 = 3 P / (2 pi a b) from its largest patch force and semi-axes (Johnson 1985, 4.2)."""
+    if pair.get("hertz_peak_pressure_Pa") is not None:
+        return float(pair["hertz_peak_pressure_Pa"])
+    ab, force = pair.get("hertz_semi_axes_m"), pair.get("max_patch_force_N")
+    if ab and force and ab[0] and ab[1]:
+        return 3.0 * float(force) / (2.0 * math.pi * float(ab[0]) * float(ab[1]))
+    return None
+
+
+def _group_line(g: dict[str, Any]) -> str:
+    lv = f", levels {', '.join(map(str, g['levels']))}" if g["levels"] else ""
+    val = f" ({g['worst_value_Pa'] / 1e6:.0f} MPa)" if g.get("worst_value_Pa") else ""
+    worst = f"; worst: {g['worst']}{val}" if g["worst"] else ""
+    return f"{g['n_places']} x {g['kind']}{lv}{worst}"
+
+
+def answer_rows(results: dict[str, Any]) -> list[tuple[str, str]]:
+    """The engineer's first questions: governing wire, life, safety factor, validity."""
+    rows: list[tuple[str, str]] = []
+    fat = results.get("fatigue") or {}
+    gov = fat.get("governing") if isinstance(fat.get("governing"), dict) else None
+    loads = results.get("loads") or {}
+    if fat:
+        where = f" (model strand loaded by the {loads['rope']} rope)" if loads.get("rope") else ""
+        if gov and gov.get("wire") is not None:
+            rows.append(("governing wire" + where, f"{gov['wire']} (layer {gov.get('layer')})"))
+            life = gov.get("life_duty_cycles")
+            rows.append(("fatigue life", "infinite" if life is None else
+                         f"{_fmt(life)} duty cycles ({_fmt(gov.get('life_hours'))} h)"))
+            target = fat.get("target_duty_cycles")
+            rows.append(("min safety factor" + (f" at {_fmt(target)} duty cycles" if target else ""),
+                         _fmt(gov.get("min_safety_factor"))))
+        else:
+            rows.append(("governing wire" + where, "none reported (see validity)"))
+    levels = results.get("levels") or []
+    wires = (results.get("mesh") or {}).get("n_wires")
+    validity = []
+    if levels and not all(bool(lv.get("converged")) for lv in levels):
+        validity.append("NOT CONVERGED at some load level")
+    nrep = (fat.get("summary") or {}).get("wires_not_reported") if isinstance(fat.get("summary"), dict) else None
+    if nrep:
+        validity.append(f"{nrep}{f' of {wires}' if wires else ''} wires without a life (elastic hot spot above yield)")
+    for g in flag_groups(results)[:2]:
+        validity.append(f"{g['n_places']} x {g['kind'].split(':')[0]}")
+    rows.append(("validity", "; ".join(validity) if validity else "all results within the model's assumptions"))
+    return rows
+
+
 def summary_rows(results: dict[str, Any], yield_Pa: float | None = None) -> list[tuple[str, str]]:
-    """(quantity, value) rows of the headline numbers."""
-    rows: list[tuple[str, str]] = [("case", str(results["case"]["name"])), ("case id", results["case"]["id"])]
+    """(quantity, value) rows: the answer first (:func:`answer_rows`), then the model."""
+    rows = answer_rows(results)
+    rows += [("case", str(results["case"]["name"])), ("case id", results["case"]["id"])]
     mesh = results.get("mesh") or {}
     for key, label in (("n_wires", "wires"), ("n_nodes", "mesh nodes"), ("n_elements", "tetrahedra")):
         if key in mesh:
@@ -77,20 +175,16 @@ def summary_rows(results: dict[str, Any], yield_Pa: float | None = None) -> list
             loc = hs.get("location_m")
             where = f" at ({', '.join(f'{c * 1e3:.2f}' for c in loc)}) mm" if loc else ""
             rows.append(("hot spot", f"{hs['wire']} (layer {hs.get('layer')}){where}"))
-    fat = results.get("fatigue") or {}
-    gov = fat.get("governing") if isinstance(fat.get("governing"), dict) else None
-    if gov and gov.get("wire") is not None:
-        rows.append(("governing wire (fatigue)", f"{gov['wire']} (layer {gov.get('layer')})"))
-    rows += _fatigue_scalars(fat)
+    rows += _fatigue_scalars(results.get("fatigue") or {})
     flags = results.get("flags") or []
-    rows.append(("flags", f"{len(flags)} (see below)" if flags else "none"))
+    n_kinds = len(flag_groups(results))
+    rows.append(("flags", f"{len(flags)} in {n_kinds} kind(s) (below; all in results.json)" if flags else "none"))
     return rows
 
 
 def flag_lines(results: dict[str, Any]) -> list[str]:
-    from .pipeline import flag_text
-
-    return [flag_text(f) for f in results.get("flags") or []]
+    """One line per kind of flag: how many places, at which levels, the worst one."""
+    return [_group_line(g) for g in flag_groups(results)]
 
 
 def _layer_rows(results: dict[str, Any]) -> list[list[str]]:
@@ -120,9 +214,7 @@ def summary_table(results: dict[str, Any], yield_Pa: float | None = None) -> str
         text += "\n\n" + _text_table(_LAYER_HEAD, layers)
     lines = flag_lines(results)
     if lines:
-        text += "\n\nflags:\n" + "\n".join(f"  - {ln}" for ln in lines[:20])
-        if len(lines) > 20:
-            text += f"\n  ... {len(lines) - 20} more in results.json"
+        text += "\n\nflags by kind (every flag is in results.json):\n" + "\n".join(f"  - {ln}" for ln in lines)
     return text
 
 
@@ -155,7 +247,8 @@ def markdown_report(results: dict[str, Any], yield_Pa: float | None = None) -> s
               _fmt(lv.get("max_von_mises_Pa"), 1e6), f"`{lv['dir']}`"] for i, lv in enumerate(levels)]), ""]
     lines = flag_lines(results)
     if lines:
-        parts += ["## Flags (results where the model's assumptions do not hold)", ""]
+        parts += ["## Flags (results where the model's assumptions do not hold)", "",
+                  "Grouped by kind; every flag, with its place and level, is in `results.json`.", ""]
         parts += [f"- {ln}" for ln in lines] + [""]
     figs = results.get("figures") or []
     if figs:
