@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed-stamp
 RESULTS ?= results
 QUIET   ?=
 
-.PHONY: install sysdeps test case-1x36 case-1x6 case-1x6-sheave case-marion7800 bench bench-sfepy verify clean
+.PHONY: install sysdeps test lint case-1x36 case-1x6 case-1x6-sheave case-marion7800 bench bench-sfepy verify clean
 
 $(STAMP): pyproject.toml
 	@bash scripts/sysdeps.sh
@@ -22,6 +22,13 @@ sysdeps:
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# ruff (lint + format check), mypy on the FE and fatigue stages, the import-layer contract
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 case-1x36: $(STAMP)
 	$(BIN)/ropefem run cases/1x36.toml --out $(RESULTS)/1x36 $(if $(QUIET),--quiet)
@@ -39,7 +46,7 @@ case-marion7800: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m bench --out $(RESULTS)/bench
 
-# SfePy side by side (issue 3): SfePy builds from source (~3 min), so it lives in its own venv,
+# SfePy side by side: SfePy builds from source (~3 min), so it lives in its own venv,
 # never in .venv; `make bench` runs the comparison too once this venv exists.
 SFEPY_VENV ?= $(HOME)/.cache/sfepy-venv
 $(SFEPY_VENV)/bin/python:

@@ -4,10 +4,16 @@ Each module provides ``run(out_dir: pathlib.Path) -> dict``; the dicts are gathe
 ``<out>/bench.json`` and each module may also write its own tables/plots.
 ``--only NAME`` runs a subset (e.g. ``--only mesh``).
 """
+
 import platform
 
 from bench._runner import run_modules
 
 if __name__ == "__main__":
-    run_modules("bench_", "python -m bench", "results/bench", "bench.json",
-                {"machine": {"python": platform.python_version(), "node": platform.machine()}})
+    run_modules(
+        "bench_",
+        "python -m bench",
+        "results/bench",
+        "bench.json",
+        {"machine": {"python": platform.python_version(), "node": platform.machine()}},
+    )

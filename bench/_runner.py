@@ -1,4 +1,5 @@
 """Shared driver of ``make bench`` and ``make verify``: run ``bench/<prefix>*.py`` modules."""
+
 from __future__ import annotations
 
 import argparse
@@ -13,8 +14,9 @@ import bench
 from ropefem.io import write_json
 
 
-def run_modules(prefix: str, prog: str, default_out: str, summary_name: str,
-                header: dict[str, Any] | None = None) -> None:
+def run_modules(
+    prefix: str, prog: str, default_out: str, summary_name: str, header: dict[str, Any] | None = None
+) -> None:
     """Run every ``bench/<prefix>*.py`` (``run(out_dir) -> dict``); gather into ``<out>/<summary_name>``.
 
     Results of modules not run this time are kept from the previous summary, so

@@ -1,8 +1,9 @@
 """Benchmark: one full ~60 s duty cycle of the Marion 7800 front end, equations cached.
 
-Target (issue 4): <= 2 s per cycle once the equations are generated.  Writes the cycle's
+Target: <= 2 s per cycle once the equations are generated.  Writes the cycle's
 loads.csv / dynamics.json / loads.png under ``<out>/dynamics`` and returns the timings.
 """
+
 from __future__ import annotations
 
 import os
@@ -20,7 +21,7 @@ def run(out_dir: Path) -> dict:
 
     case = load_machine_case(CASE)
     t0 = time.perf_counter()
-    codegen.load_functions()                       # generate once (or load from the cache)
+    codegen.load_functions()  # generate once (or load from the cache)
     t_load = time.perf_counter() - t0
     walls, cpus = [], []
     h = None
@@ -28,7 +29,7 @@ def run(out_dir: Path) -> dict:
         t0, c0 = time.perf_counter(), time.process_time()
         h = simulate(case, progress=False)
         walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)   # CPU time: the wall time on an idle core
+        cpus.append(time.process_time() - c0)  # CPU time: the wall time on an idle core
     s = write_outputs(h, Path(out_dir) / "dynamics")
     return {
         "equations_load_or_generate_s": round(t_load, 3),

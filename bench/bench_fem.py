@@ -1,4 +1,4 @@
-"""Issue 3 performance: plain linear-elastic solves on a gmsh-meshed straight wire (cylinder).
+"""FE-core performance: plain linear-elastic solves on a gmsh-meshed straight wire (cylinder).
 
 A steel cylinder (radius 2.5 mm, length 40 mm; E = 200 GPa, nu = 0.3) is clamped at z = 0
 (every DOF of the face, edge DOFs included) and pulled by a uniform traction giving 10 kN at
@@ -19,6 +19,7 @@ solution u_z(L) ~= F L / (E A) (clamped-end effect < 1 % at L/R = 16).
 ``run(out_dir)`` writes ``bench_fem.json`` and ``bench_fem.md``; env ``ROPEFEM_BENCH_FEM_SIZES``
 (e.g. ``"P2:1000000,P1:1000000"``) overrides the size list.
 """
+
 from __future__ import annotations
 
 import json
@@ -35,9 +36,13 @@ R_M, L_M, E_PA, NU, F_N = 2.5e-3, 40e-3, 200e9, 0.3, 1e4
 #: scaling early; threads None = the default (``ROPEFEM_THREADS``, else min(cpu count, 4)).
 #: The 1-thread repeat of the ~1 M P2 case shows what the second core gives.
 DEFAULT_CASES = [
-    (2, 100_000, "skfem", None), (1, 100_000, "skfem", None),
-    (2, 100_000, "fast", None), (1, 100_000, "fast", None),
-    (2, 500_000, "fast", None), (2, 1_000_000, "fast", None), (2, 1_000_000, "fast", 1),
+    (2, 100_000, "skfem", None),
+    (1, 100_000, "skfem", None),
+    (2, 100_000, "fast", None),
+    (1, 100_000, "fast", None),
+    (2, 500_000, "fast", None),
+    (2, 1_000_000, "fast", None),
+    (2, 1_000_000, "fast", 1),
     (1, 1_000_000, "fast", None),
 ]
 #: peak RSS measured per million DOFs (GiB) used to refuse a case that would not fit
@@ -79,6 +84,7 @@ def _case(order: int, msh: str, path: str) -> dict:
     """One measured solve (runs in a fresh process)."""
     import numpy as np
     from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
+
     m = MeshTet.load(msh)
     m = m.with_boundaries({"z0": lambda x: x[2] < 1e-9, "z1": lambda x: x[2] > L_M - 1e-9})
     elem = ElementVector(ElementTetP2() if order == 2 else ElementTetP1())
@@ -157,14 +163,22 @@ def _case(order: int, msh: str, path: str) -> dict:
     tot = [asm[i] + clock["setup"][i] + clock["solve"][i] for i in (0, 1)]
     ref = F_N * L_M / (E_PA * np.pi * R_M**2)
     return {
-        "order": order, "path": path, "threads": int(threads), "dofs": int(N), "nnz": int(nnz),
+        "order": order,
+        "path": path,
+        "threads": int(threads),
+        "dofs": int(N),
+        "nnz": int(nnz),
         "elements": int(m.t.shape[1]),
-        "vertices": int(m.p.shape[1]), "iterations": int(its),
+        "vertices": int(m.p.shape[1]),
+        "iterations": int(its),
         "phases_wall_s": {k: round(v[0], 3) for k, v in clock.items()},
         "phases_cpu_s": {k: round(v[1], 3) for k, v in clock.items()},
-        "assembly_wall_s": round(asm[0], 3), "assembly_cpu_s": round(asm[1], 3),
-        "total_wall_s": round(tot[0], 3), "total_cpu_s": round(tot[1], 3),
-        "dof_per_s_wall": round(N / tot[0]), "dof_per_s_cpu": round(N / tot[1]),
+        "assembly_wall_s": round(asm[0], 3),
+        "assembly_cpu_s": round(asm[1], 3),
+        "total_wall_s": round(tot[0], 3),
+        "total_cpu_s": round(tot[1], 3),
+        "dof_per_s_wall": round(N / tot[0]),
+        "dof_per_s_cpu": round(N / tot[1]),
         "peak_rss_GiB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, 3),
         "tip_uz_over_FL_EA": round(float(np.mean(uz)) / ref, 5),
     }
@@ -201,64 +215,123 @@ def run(out_dir: Path, cases: list[tuple[int, int, str, int | None]] | None = No
     # untimed warm-up on a tiny mesh: numba compiles the kernels once and caches them on disk,
     # so no timed case pays the compilation (~20 s CPU on a clean checkout)
     tiny = _mesh_for(2, 20_000, cache)
-    warm = (f"import bench.bench_fem as b; b._case(2, {str(tiny)!r}, 'fast'); b._case(1, {str(tiny)!r}, 'fast')")
-    subprocess.run([sys.executable, "-c", warm], capture_output=True, text=True, env=env,
-                   cwd=Path(__file__).resolve().parents[1])
+    warm = f"import bench.bench_fem as b; b._case(2, {str(tiny)!r}, 'fast'); b._case(1, {str(tiny)!r}, 'fast')"
+    subprocess.run(
+        [sys.executable, "-c", warm], capture_output=True, text=True, env=env, cwd=Path(__file__).resolve().parents[1]
+    )
     for order, dofs, path, thr in cases or _cases_from_env():
         need = GIB_PER_MDOF[path] * dofs / 1e6 + 0.5
         cenv = dict(env)
         if thr is not None:
             cenv["ROPEFEM_THREADS"] = str(thr)
         if need > min(max_gib, _avail_gib() - 2.0):
-            skipped.append({"order": order, "dofs": dofs, "path": path,
-                            "why": f"needs ~{need:.1f} GiB, limit {max_gib} GiB, available {_avail_gib():.1f} GiB"})
+            skipped.append(
+                {
+                    "order": order,
+                    "dofs": dofs,
+                    "path": path,
+                    "why": f"needs ~{need:.1f} GiB, limit {max_gib} GiB, available {_avail_gib():.1f} GiB",
+                }
+            )
             continue
         msh = _mesh_for(order, dofs, cache)
         print(f"  P{order} ~{dofs} DOFs ({path}, threads {thr or 'default'}) ...", flush=True)
         code = f"import json, bench.bench_fem as b; print('@@' + json.dumps(b._case({order}, {str(msh)!r}, {path!r})))"
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=cenv,
-                           cwd=Path(__file__).resolve().parents[1])
+        p = subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            env=cenv,
+            cwd=Path(__file__).resolve().parents[1],
+        )
         line = [ln for ln in p.stdout.splitlines() if ln.startswith("@@")]
         if p.returncode != 0 or not line:
             skipped.append({"order": order, "dofs": dofs, "path": path, "why": p.stderr.strip()[-400:]})
             continue
         r = json.loads(line[0][2:])
-        print(f"    {r['dofs']} DOFs: {r['total_wall_s']} s wall ({r['dof_per_s_wall']} DOF/s), "
-              f"{r['total_cpu_s']} s CPU ({r['dof_per_s_cpu']} DOF/s), {r['peak_rss_GiB']} GiB", flush=True)
+        print(
+            f"    {r['dofs']} DOFs: {r['total_wall_s']} s wall ({r['dof_per_s_wall']} DOF/s), "
+            f"{r['total_cpu_s']} s CPU ({r['dof_per_s_cpu']} DOF/s), {r['peak_rss_GiB']} GiB",
+            flush=True,
+        )
         results.append(r)
     load = os.getloadavg()
-    summary = {"cases": results, "skipped": skipped, "loadavg_1_5_15": [round(x, 2) for x in load],
-               "cpu_count": os.cpu_count(), "target": "P2 ~1M DOFs >= 30k DOF/s (aim 50k) in <= 12 GiB"}
+    summary = {
+        "cases": results,
+        "skipped": skipped,
+        "loadavg_1_5_15": [round(x, 2) for x in load],
+        "cpu_count": os.cpu_count(),
+        "target": "P2 ~1M DOFs >= 30k DOF/s (aim 50k) in <= 12 GiB",
+    }
     write_json(out_dir / "bench_fem.json", summary)
-    rows = ["| path | P | threads | DOFs | CG its | assembly* wall / CPU (s) | setup wall / CPU (s) "
-            "| solve wall / CPU (s) | total wall / CPU (s) | DOF/s wall / CPU | peak RSS (GiB) | u_z/(FL/EA) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| path | P | threads | DOFs | CG its | assembly* wall / CPU (s) | setup wall / CPU (s) "
+        "| solve wall / CPU (s) | total wall / CPU (s) | DOF/s wall / CPU | peak RSS (GiB) | u_z/(FL/EA) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results:
         w, c = r["phases_wall_s"], r["phases_cpu_s"]
-        rows.append(f"| {r['path']} | {r['order']} | {r.get('threads', 1)} | {r['dofs']:,} | {r['iterations']} "
-                    f"| {r['assembly_wall_s']:.1f} / {r['assembly_cpu_s']:.1f} | {w['setup']:.1f} / {c['setup']:.1f} "
-                    f"| {w['solve']:.1f} / {c['solve']:.1f} | {r['total_wall_s']:.1f} / {r['total_cpu_s']:.1f} "
-                    f"| {r['dof_per_s_wall']:,} / {r['dof_per_s_cpu']:,} | {r['peak_rss_GiB']:.2f} "
-                    f"| {r['tip_uz_over_FL_EA']:.4f} |")
+        rows.append(
+            f"| {r['path']} | {r['order']} | {r.get('threads', 1)} | {r['dofs']:,} | {r['iterations']} "
+            f"| {r['assembly_wall_s']:.1f} / {r['assembly_cpu_s']:.1f} | {w['setup']:.1f} / {c['setup']:.1f} "
+            f"| {w['solve']:.1f} / {c['solve']:.1f} | {r['total_wall_s']:.1f} / {r['total_cpu_s']:.1f} "
+            f"| {r['dof_per_s_wall']:,} / {r['dof_per_s_cpu']:,} | {r['peak_rss_GiB']:.2f} "
+            f"| {r['tip_uz_over_FL_EA']:.4f} |"
+        )
     names = ["basis", "pattern", "matrix", "loads_bcs", "setup", "solve"]
-    prow = ["| path | P | threads | DOFs | " + " | ".join(f"{n} wall / CPU (s)" for n in names) + " |",
-            "|---|---|---|---|" + "---|" * len(names)]
+    prow = [
+        "| path | P | threads | DOFs | " + " | ".join(f"{n} wall / CPU (s)" for n in names) + " |",
+        "|---|---|---|---|" + "---|" * len(names),
+    ]
     for r in results:
         w, c = r["phases_wall_s"], r["phases_cpu_s"]
-        prow.append(f"| {r['path']} | {r['order']} | {r.get('threads', 1)} | {r['dofs']:,} | "
-                    + " | ".join(f"{w[n]:.2f} / {c[n]:.2f}" if n in w else "-" for n in names) + " |")
-    rows += ["", "\\* assembly = basis + pattern + matrix + loads and supports (meshing and reading the mesh "
-             "excluded). CPU = process CPU time (all threads).", "", "Phases:", ""] + prow
-    md = ["# FE core benchmark (issue 3 performance)", "",
-          f"Shared machine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
-          "(1/5/15 min) at the end; one BLAS thread. Wall times include the other users' load; CPU "
-          "times are this process only (summed over its threads).", ""] + rows + [""]
+        prow.append(
+            f"| {r['path']} | {r['order']} | {r.get('threads', 1)} | {r['dofs']:,} | "
+            + " | ".join(f"{w[n]:.2f} / {c[n]:.2f}" if n in w else "-" for n in names)
+            + " |"
+        )
+    rows += [
+        "",
+        "\\* assembly = basis + pattern + matrix + loads and supports (meshing and reading the mesh "
+        "excluded). CPU = process CPU time (all threads).",
+        "",
+        "Phases:",
+        "",
+    ] + prow
+    md = (
+        [
+            "# FE core benchmark",
+            "",
+            f"Shared machine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
+            "(1/5/15 min) at the end; one BLAS thread. Wall times include the other users' load; CPU "
+            "times are this process only (summed over its threads).",
+            "",
+        ]
+        + rows
+        + [""]
+    )
     if skipped:
         md += ["Skipped:", ""] + [f"- P{s['order']} {s['dofs']} ({s['path']}): {s['why']}" for s in skipped] + [""]
     write_text(out_dir / "bench_fem.md", "\n".join(md))
-    return {"cases": [{k: r[k] for k in ("path", "order", "dofs", "total_wall_s", "dof_per_s_wall",
-                                         "total_cpu_s", "dof_per_s_cpu", "peak_rss_GiB")} for r in results],
-            "skipped": len(skipped)}
+    return {
+        "cases": [
+            {
+                k: r[k]
+                for k in (
+                    "path",
+                    "order",
+                    "dofs",
+                    "total_wall_s",
+                    "dof_per_s_wall",
+                    "total_cpu_s",
+                    "dof_per_s_cpu",
+                    "peak_rss_GiB",
+                )
+            }
+            for r in results
+        ],
+        "skipped": len(skipped),
+    }
 
 
 if __name__ == "__main__":

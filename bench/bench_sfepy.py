@@ -43,6 +43,7 @@ Run: ``.venv/bin/python -m bench --only sfepy`` (writes ``sfepy_hertz.json`` / `
 This module imports only the standard library and numpy at the top: it is also the SfePy-side
 worker (``<sfepy-venv>/bin/python bench/bench_sfepy.py --worker sfepy ...``).
 """
+
 from __future__ import annotations
 
 import json
@@ -58,13 +59,13 @@ import numpy as np
 R, E, NU, T = 10e-3, 200e9, 0.3, 0.05e-3
 B_TARGET = 0.2e-3
 GAP = 1e-9
-PENALTY = 10.0                      # x E / h
+PENALTY = 10.0  # x E / h
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _hertz(P_N_per_m: float) -> tuple[float, float]:
     """Hertz line contact of two equal cylinders: b = sqrt(4 P' R_eff / (pi E*)), p0 = 2 P'/(pi b)."""
-    Es = 1.0 / (2 * (1 - NU ** 2) / E)
+    Es = 1.0 / (2 * (1 - NU**2) / E)
     Reff = R / 2
     b = math.sqrt(4 * P_N_per_m * Reff / (math.pi * Es))
     return b, 2 * P_N_per_m / (math.pi * b)
@@ -72,9 +73,9 @@ def _hertz(P_N_per_m: float) -> tuple[float, float]:
 
 def _delta() -> float:
     """Approach of the two flat faces for the target load (Johnson 1985, §5.6, 2-D cylinders)."""
-    Es = 1.0 / (2 * (1 - NU ** 2) / E)
-    P = math.pi * Es * B_TARGET ** 2 / (4 * (R / 2))
-    return 2 * P * (1 - NU ** 2) / (math.pi * E) * (2 * math.log(4 * R / B_TARGET) - 1)
+    Es = 1.0 / (2 * (1 - NU**2) / E)
+    P = math.pi * Es * B_TARGET**2 / (4 * (R / 2))
+    return 2 * P * (1 - NU**2) / (math.pi * E) * (2 * math.log(4 * R / B_TARGET) - 1)
 
 
 def pressure_summary(x: np.ndarray, p: np.ndarray, w: np.ndarray, P_N_per_m: float) -> dict:
@@ -82,22 +83,32 @@ def pressure_summary(x: np.ndarray, p: np.ndarray, w: np.ndarray, P_N_per_m: flo
     x = np.abs(np.asarray(x, float))
     p, w = np.asarray(p, float), np.asarray(w, float)
     b_ref, p0_ref = _hertz(P_N_per_m)
-    b_mom = math.sqrt(4 * float(np.sum(p * w * x ** 2)) / float(np.sum(p * w)))
+    b_mom = math.sqrt(4 * float(np.sum(p * w * x**2)) / float(np.sum(p * w)))
     sel = p > 0.2 * p.max()
     c = np.linalg.lstsq(np.c_[np.ones(sel.sum()), x[sel] ** 2], p[sel] ** 2, rcond=None)[0]
     p0_fit = math.sqrt(c[0])
     b_fit = math.sqrt(-c[0] / c[1]) if c[1] < 0 else float("nan")
-    return {"P_N_per_m": P_N_per_m, "hertz_b_m": b_ref, "hertz_p0_Pa": p0_ref,
-            "b_moment_m": b_mom, "b_fit_m": b_fit, "p0_fit_Pa": p0_fit, "p_max_Pa": float(p.max()),
-            "err_b_moment": b_mom / b_ref - 1, "err_b_fit": b_fit / b_ref - 1,
-            "err_p0_fit": p0_fit / p0_ref - 1, "err_p_max": float(p.max()) / p0_ref - 1,
-            "P_from_pressure_N_per_m": float(np.sum(p * w)) / T * 2}   # x2: half model
+    return {
+        "P_N_per_m": P_N_per_m,
+        "hertz_b_m": b_ref,
+        "hertz_p0_Pa": p0_ref,
+        "b_moment_m": b_mom,
+        "b_fit_m": b_fit,
+        "p0_fit_Pa": p0_fit,
+        "p_max_Pa": float(p.max()),
+        "err_b_moment": b_mom / b_ref - 1,
+        "err_b_fit": b_fit / b_ref - 1,
+        "err_p0_fit": p0_fit / p0_ref - 1,
+        "err_p_max": float(p.max()) / p0_ref - 1,
+        "P_from_pressure_N_per_m": float(np.sum(p * w)) / T * 2,
+    }  # x2: half model
 
 
 def _size_field(gmsh, h_fine: float) -> None:
     f = gmsh.model.mesh.field.add("MathEval")
     gmsh.model.mesh.field.setString(
-        f, "F", f"Min({1e-3:.9f}, {h_fine:.9f} + {0.25:.9f}*Max(0, Sqrt(x*x+y*y) - {2 * B_TARGET:.9f}))")
+        f, "F", f"Min({1e-3:.9f}, {h_fine:.9f} + {0.25:.9f}*Max(0, Sqrt(x*x+y*y) - {2 * B_TARGET:.9f}))"
+    )
     gmsh.model.mesh.field.setAsBackgroundMesh(f)
 
 
@@ -121,11 +132,18 @@ def run_ours(h_fine: float, order: int = 2) -> dict:
     K = elasticity_matrix(basis, E, NU)
     t["assembly_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    rows = build_pair(m, basis, Surface("top", 1, bd["tcurv"], E, NU, R), Surface("bottom", 0, bd["bcurv"], E, NU, R),
-                      search_m=0.05e-3, penalty_factor=PENALTY, order=order)
+    rows = build_pair(
+        m,
+        basis,
+        Surface("top", 1, bd["tcurv"], E, NU, R),
+        Surface("bottom", 0, bd["bcurv"], E, NU, R),
+        search_m=0.05e-3,
+        penalty_factor=PENALTY,
+        order=order,
+    )
     op = assemble_operator([rows], basis.N)
     t["contact_search_s"] = time.perf_counter() - t1
-    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)  # noqa: E731
+    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)
     ctl = Controls(fixed=np.concatenate([d(bd["bflat"]), d(bd["tflat"]), d(bd["ends"], "u^3"), d(bd["sym"], "u^1")]))
     mode = np.zeros(basis.N)
     mode[d(bd["tflat"], "u^2")] = -1.0
@@ -134,13 +152,24 @@ def run_ours(h_fine: float, order: int = 2) -> dict:
     res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=30, rtol=1e-8)
     t["newton_s"] = time.perf_counter() - t1
     t["linear_solve_s"] = res.timings["solve_s"]
-    P = res.reactions["press"] * 2 / T                 # half model -> full line load (N/m)
+    P = res.reactions["press"] * 2 / T  # half model -> full line load (N/m)
     out = pressure_summary(rows.x[:, 0], op.pressure(res.u), op.w, P)
-    out.update(code="ropefem", element=f"P{order} tetrahedron", linear_solver="SuperLU (scipy splu)",
-               h_contact_m=h_fine, nodes=int(m.p.shape[1]), cells=int(m.t.shape[1]), dofs=int(basis.N),
-               dofs_free=int(basis.N - np.unique(ctl.fixed).size), contact_points=int(op.nrows),
-               newton_iterations=res.iterations, converged=bool(res.converged), timings_s=t,
-               penalty_Pa_per_m=float(rows.penalty_Pa_per_m), delta_m=_delta())
+    out.update(
+        code="ropefem",
+        element=f"P{order} tetrahedron",
+        linear_solver="SuperLU (scipy splu)",
+        h_contact_m=h_fine,
+        nodes=int(m.p.shape[1]),
+        cells=int(m.t.shape[1]),
+        dofs=int(basis.N),
+        dofs_free=int(basis.N - np.unique(ctl.fixed).size),
+        contact_points=int(op.nrows),
+        newton_iterations=res.iterations,
+        converged=bool(res.converged),
+        timings_s=t,
+        penalty_Pa_per_m=float(rows.penalty_Pa_per_m),
+        delta_m=_delta(),
+    )
     return out
 
 
@@ -199,6 +228,7 @@ def _sfepy_pressure(coors: np.ndarray, u: np.ndarray, quads_top: np.ndarray, qua
     """p = epss <-g> at 2 Gauss points per contact edge of the top body (z = 0 layer) against the
     deformed bottom contact polyline; returns x, p, w (w = weight per point for the thickness T)."""
     X = coors + u
+
     def edges(quads):
         # the edge of each curved quad facet in the z = 0 plane (plane strain: z-independent)
         e = []
@@ -207,6 +237,7 @@ def _sfepy_pressure(coors: np.ndarray, u: np.ndarray, quads_top: np.ndarray, qua
             if len(z0) == 2:
                 e.append(z0)
         return np.array(e)
+
     et, eb = edges(quads_top), edges(quads_bot)
     g = np.array([0.5 - 0.5 / math.sqrt(3), 0.5 + 0.5 / math.sqrt(3)])
     A, B = X[et[:, 0], :2], X[et[:, 1], :2]
@@ -243,8 +274,9 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     coors, conn, body = _hex_mesh(h_fine)
     t["mesh_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    mesh = Mesh.from_data("hertz", coors, np.zeros(len(coors), dtype=np.int32), [conn.astype(np.int32)],
-                          [body.astype(np.int32)], ["3_8"])
+    mesh = Mesh.from_data(
+        "hertz", coors, np.zeros(len(coors), dtype=np.int32), [conn.astype(np.int32)], [body.astype(np.int32)], ["3_8"]
+    )
     domain = FEDomain("domain", mesh)
     omega = domain.create_region("Omega", "all")
     tol = 1e-9
@@ -255,8 +287,10 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     # contact facets: vertices on either cylinder surface within 4 b of the contact line
     r_b = np.hypot(coors[:, 0], coors[:, 1] + R)
     r_t = np.hypot(coors[:, 0], coors[:, 1] - R - GAP)
-    on = ((np.abs(r_b - R) < 1e-6 * R) & (coors[:, 1] < 0.5 * GAP) | (np.abs(r_t - R) < 1e-6 * R) & (coors[:, 1] > 0.5 * GAP)) \
-        & (coors[:, 0] < 4 * B_TARGET)
+    on = (
+        (np.abs(r_b - R) < 1e-6 * R) & (coors[:, 1] < 0.5 * GAP)
+        | (np.abs(r_t - R) < 1e-6 * R) & (coors[:, 1] > 0.5 * GAP)
+    ) & (coors[:, 0] < 4 * B_TARGET)
     vids = np.nonzero(on)[0]
     gamma = domain.create_region("Contact", "vertex " + ", ".join(map(str, vids)), "facet")
     field = Field.from_args("fu", np.float64, "vector", omega, approx_order=1)
@@ -264,15 +298,20 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     v = FieldVariable("v", "test", field, primary_var_name="u")
     solid = Material("solid", D=stiffness_from_youngpoisson(3, E, NU))
     epss = PENALTY * E / h_fine
-    cm = Material("contact", values={".epss": epss})   # a constant, not a quadrature-point value
+    cm = Material("contact", values={".epss": epss})  # a constant, not a quadrature-point value
     i2 = Integral("i", order=2)
     t_el = Term.new("dw_lin_elastic(solid.D, v, u)", i2, omega, solid=solid, v=v, u=u)
     t_c = Term.new("dw_contact(contact.epss, v, u)", i2, gamma, contact=cm, v=v, u=u)
     eqs = Equations([Equation("balance", t_el + t_c)])
     delta = _delta()
-    ebcs = Conditions([EssentialBC("fix_bot", bot, {"u.all": 0.0}),
-                       EssentialBC("move_top", top, {"u.0": 0.0, "u.1": -delta, "u.2": 0.0}),
-                       EssentialBC("ends", ends, {"u.2": 0.0}), EssentialBC("sym", sym, {"u.0": 0.0})])
+    ebcs = Conditions(
+        [
+            EssentialBC("fix_bot", bot, {"u.all": 0.0}),
+            EssentialBC("move_top", top, {"u.0": 0.0, "u.1": -delta, "u.2": 0.0}),
+            EssentialBC("ends", ends, {"u.2": 0.0}),
+            EssentialBC("sym", sym, {"u.0": 0.0}),
+        ]
+    )
     if ls_name == "ls.pypardiso":
         from sfepy.solvers.ls import PyPardisoSolver as LS
     else:
@@ -280,9 +319,10 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     ls = LS({})
     nls_status = IndexedStruct()
     # stop on the residual norm relative to the elastic force scale (N): 1e-8 P' T
-    P_target = math.pi * (E / (2 * (1 - NU ** 2))) * B_TARGET ** 2 / (4 * (R / 2))
-    nls = Newton({"i_max": 30, "eps_a": 1e-8 * P_target * T, "eps_r": 1e-10, "eps_mode": "or"},
-                 lin_solver=ls, status=nls_status)
+    P_target = math.pi * (E / (2 * (1 - NU**2))) * B_TARGET**2 / (4 * (R / 2))
+    nls = Newton(
+        {"i_max": 30, "eps_a": 1e-8 * P_target * T, "eps_r": 1e-10, "eps_mode": "or"}, lin_solver=ls, status=nls_status
+    )
     pb = Problem("hertz", equations=eqs, active_only=True)
     pb.set_bcs(ebcs=ebcs)
     pb.set_solver(nls)
@@ -304,12 +344,23 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     qb = np.repeat(body, 4)
     x, p, w = _sfepy_pressure(coors, uu, qf[on_all & (qb == 1)], qf[on_all & (qb == 0)], epss)
     out = pressure_summary(x, p, w, P)
-    out.update(code="sfepy", element="Q1 hexahedron", linear_solver=ls_name,
-               h_contact_m=h_fine, nodes=int(len(coors)), cells=int(len(conn)), dofs=int(3 * len(coors)),
-               dofs_free=int(pb.equations.variables.adi.n_dof["u"]) if hasattr(pb.equations.variables, "adi") else None,
-               contact_points=int(len(p)), newton_iterations=int(nls_status.n_iter),
-               converged=bool(nls_status.condition == 0), timings_s=t, penalty_Pa_per_m=epss, delta_m=delta,
-               newton_residual_N=float(nls_status.err))
+    out.update(
+        code="sfepy",
+        element="Q1 hexahedron",
+        linear_solver=ls_name,
+        h_contact_m=h_fine,
+        nodes=int(len(coors)),
+        cells=int(len(conn)),
+        dofs=int(3 * len(coors)),
+        dofs_free=int(pb.equations.variables.adi.n_dof["u"]) if hasattr(pb.equations.variables, "adi") else None,
+        contact_points=int(len(p)),
+        newton_iterations=int(nls_status.n_iter),
+        converged=bool(nls_status.condition == 0),
+        timings_s=t,
+        penalty_Pa_per_m=epss,
+        delta_m=delta,
+        newton_residual_N=float(nls_status.err),
+    )
     return out
 
 
@@ -321,24 +372,50 @@ def _elastic_forces(coors: np.ndarray, conn: np.ndarray, u: np.ndarray) -> np.nd
     D[:3, :3] = lam
     D[np.arange(3), np.arange(3)] += 2 * mu
     D[np.arange(3, 6), np.arange(3, 6)] = mu
-    sgn = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
+    sgn = np.array(
+        [[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float
+    )
     gp = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], float) / math.sqrt(3)
-    Xe, Ue = coors[conn], u[conn]                                     # (ne, 8, 3)
+    Xe, Ue = coors[conn], u[conn]  # (ne, 8, 3)
     f = np.zeros_like(coors)
     for xi in gp:
-        dN = 0.125 * sgn * np.stack([(1 + sgn[:, 1] * xi[1]) * (1 + sgn[:, 2] * xi[2]),
-                                     (1 + sgn[:, 0] * xi[0]) * (1 + sgn[:, 2] * xi[2]),
-                                     (1 + sgn[:, 0] * xi[0]) * (1 + sgn[:, 1] * xi[1])], axis=1)  # (8, 3)
-        J = np.einsum("eai,aj->eij", Xe, dN)                          # dx_i/dxi_j
+        dN = (
+            0.125
+            * sgn
+            * np.stack(
+                [
+                    (1 + sgn[:, 1] * xi[1]) * (1 + sgn[:, 2] * xi[2]),
+                    (1 + sgn[:, 0] * xi[0]) * (1 + sgn[:, 2] * xi[2]),
+                    (1 + sgn[:, 0] * xi[0]) * (1 + sgn[:, 1] * xi[1]),
+                ],
+                axis=1,
+            )
+        )  # (8, 3)
+        J = np.einsum("eai,aj->eij", Xe, dN)  # dx_i/dxi_j
         Jinv = np.linalg.inv(J)
         detJ = np.linalg.det(J)
-        G = np.einsum("aj,eji->eai", dN, Jinv)                        # dN_a/dx_i
-        H = np.einsum("eai,eaj->eij", Ue, G)                          # du_i/dx_j
-        eps = np.stack([H[:, 0, 0], H[:, 1, 1], H[:, 2, 2], H[:, 1, 2] + H[:, 2, 1],
-                        H[:, 0, 2] + H[:, 2, 0], H[:, 0, 1] + H[:, 1, 0]], axis=1)
+        G = np.einsum("aj,eji->eai", dN, Jinv)  # dN_a/dx_i
+        H = np.einsum("eai,eaj->eij", Ue, G)  # du_i/dx_j
+        eps = np.stack(
+            [
+                H[:, 0, 0],
+                H[:, 1, 1],
+                H[:, 2, 2],
+                H[:, 1, 2] + H[:, 2, 1],
+                H[:, 0, 2] + H[:, 2, 0],
+                H[:, 0, 1] + H[:, 1, 0],
+            ],
+            axis=1,
+        )
         s = eps @ D
-        S = np.stack([np.stack([s[:, 0], s[:, 5], s[:, 4]], 1), np.stack([s[:, 5], s[:, 1], s[:, 3]], 1),
-                      np.stack([s[:, 4], s[:, 3], s[:, 2]], 1)], 1)   # (ne, 3, 3)
+        S = np.stack(
+            [
+                np.stack([s[:, 0], s[:, 5], s[:, 4]], 1),
+                np.stack([s[:, 5], s[:, 1], s[:, 3]], 1),
+                np.stack([s[:, 4], s[:, 3], s[:, 2]], 1),
+            ],
+            1,
+        )  # (ne, 3, 3)
         fe = np.einsum("eaj,eij->eai", G, S) * detJ[:, None, None]
         np.add.at(f, conn.ravel(), fe.reshape(-1, 3))
     return f
@@ -374,7 +451,7 @@ def _child(cmd: list[str], json_path: Path, env: dict) -> dict:
     out = json.loads(json_path.read_text())
     out["process_wall_s"] = round(wall, 2)
     out["process_cpu_s"] = round(ru.ru_utime + ru.ru_stime, 2)
-    out["peak_rss_MiB"] = round(ru.ru_maxrss / 1024)      # Linux: KiB
+    out["peak_rss_MiB"] = round(ru.ru_maxrss / 1024)  # Linux: KiB
     return out
 
 
@@ -382,43 +459,63 @@ def tables(runs: list[dict]) -> tuple[list[dict], list[str]]:
     """Ratios SfePy / ours and the Markdown tables of the runs (also used to redo the tables
     from a stored ``sfepy_hertz.json``)."""
     ok = [r for r in runs if not r.get("failed")]
-    ours = [r for r in ok if r["code"] == "ours"]       # P2 at the first size, P1 at the second
-    lines = ["Two-cylinder Hertz line contact (R = 10 mm, b = 0.2 mm target, plane strain, one element layer). "
-             "Errors vs Hertz at each run's own P'. Wall and CPU seconds of the whole process "
-             "(imports, meshing, solve); shared 2-core machine.", "",
-             "| code | element | linear solver | h contact (um) | DOFs | Newton | P' (N/mm) | b moment | b fit | p0 fit | "
-             "p max | Newton solve (s) | process wall (s) | process CPU (s) | peak RSS (MiB) |", "|" + "---|" * 15]
+    ours = [r for r in ok if r["code"] == "ours"]  # P2 at the first size, P1 at the second
+    lines = [
+        "Two-cylinder Hertz line contact (R = 10 mm, b = 0.2 mm target, plane strain, one element layer). "
+        "Errors vs Hertz at each run's own P'. Wall and CPU seconds of the whole process "
+        "(imports, meshing, solve); shared 2-core machine.",
+        "",
+        "| code | element | linear solver | h contact (um) | DOFs | Newton | P' (N/mm) | b moment | b fit | p0 fit | "
+        "p max | Newton solve (s) | process wall (s) | process CPU (s) | peak RSS (MiB) |",
+        "|" + "---|" * 15,
+    ]
     for r in runs:
         if r.get("failed"):
-            lines.append(f"| {r['code']} | — | {r['linear_solver_requested']} | {r['h_contact_m'] * 1e6:.1f} | failed: "
-                         f"{r['log_tail'][-200:]!r} |" + " |" * 10)
+            lines.append(
+                f"| {r['code']} | — | {r['linear_solver_requested']} | {r['h_contact_m'] * 1e6:.1f} | failed: "
+                f"{r['log_tail'][-200:]!r} |" + " |" * 10
+            )
             continue
-        lines.append(f"| {r['code']} | {r['element']} | {r['linear_solver']} | {r['h_contact_m'] * 1e6:.2f} | {r['dofs']} | "
-                     f"{r['newton_iterations']} | {r['P_N_per_m'] / 1e3:.2f} | {100 * r['err_b_moment']:+.2f} % | "
-                     f"{100 * r['err_b_fit']:+.2f} % | {100 * r['err_p0_fit']:+.2f} % | {100 * r['err_p_max']:+.2f} % | "
-                     f"{r['timings_s']['newton_s']:.2f} | {r['process_wall_s']:.1f} | {r['process_cpu_s']:.1f} | "
-                     f"{r['peak_rss_MiB']} |")
+        lines.append(
+            f"| {r['code']} | {r['element']} | {r['linear_solver']} | {r['h_contact_m'] * 1e6:.2f} | {r['dofs']} | "
+            f"{r['newton_iterations']} | {r['P_N_per_m'] / 1e3:.2f} | {100 * r['err_b_moment']:+.2f} % | "
+            f"{100 * r['err_b_fit']:+.2f} % | {100 * r['err_p0_fit']:+.2f} % | {100 * r['err_p_max']:+.2f} % | "
+            f"{r['timings_s']['newton_s']:.2f} | {r['process_wall_s']:.1f} | {r['process_cpu_s']:.1f} | "
+            f"{r['peak_rss_MiB']} |"
+        )
     ratios = []
     for o in ours:
         for r in ok:
             if r["code"] == "ours":
                 continue
-            ratios.append({"ours": f"{o['element']}, h = {o['h_contact_m'] * 1e6:.2f} um", "sfepy_h_m": r["h_contact_m"],
-                           "linear_solver": r["linear_solver"],
-                           "time_ratio_sfepy_over_ours_newton": r["timings_s"]["newton_s"] / o["timings_s"]["newton_s"],
-                           "time_ratio_sfepy_over_ours_process_wall": r["process_wall_s"] / o["process_wall_s"],
-                           "time_ratio_sfepy_over_ours_process_cpu": r["process_cpu_s"] / o["process_cpu_s"],
-                           "accuracy_ratio_b_fit": abs(r["err_b_fit"]) / max(abs(o["err_b_fit"]), 1e-12),
-                           "accuracy_ratio_p0_fit": abs(r["err_p0_fit"]) / max(abs(o["err_p0_fit"]), 1e-12)})
+            ratios.append(
+                {
+                    "ours": f"{o['element']}, h = {o['h_contact_m'] * 1e6:.2f} um",
+                    "sfepy_h_m": r["h_contact_m"],
+                    "linear_solver": r["linear_solver"],
+                    "time_ratio_sfepy_over_ours_newton": r["timings_s"]["newton_s"] / o["timings_s"]["newton_s"],
+                    "time_ratio_sfepy_over_ours_process_wall": r["process_wall_s"] / o["process_wall_s"],
+                    "time_ratio_sfepy_over_ours_process_cpu": r["process_cpu_s"] / o["process_cpu_s"],
+                    "accuracy_ratio_b_fit": abs(r["err_b_fit"]) / max(abs(o["err_b_fit"]), 1e-12),
+                    "accuracy_ratio_p0_fit": abs(r["err_p0_fit"]) / max(abs(o["err_p0_fit"]), 1e-12),
+                }
+            )
     if ratios:
-        lines += ["", "Ratios SfePy / ours (time < 1: SfePy faster; |error| ratio < 1: SfePy more accurate):", "",
-                  "| ours | SfePy run | time (Newton) | time (process wall) | time (process CPU) | abs err b_fit | abs err p0_fit |",
-                  "|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "Ratios SfePy / ours (time < 1: SfePy faster; |error| ratio < 1: SfePy more accurate):",
+            "",
+            "| ours | SfePy run | time (Newton) | time (process wall) | time (process CPU) "
+            "| abs err b_fit | abs err p0_fit |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for q in ratios:
-            lines.append(f"| {q['ours']} | h = {q['sfepy_h_m'] * 1e6:.2f} um, {q['linear_solver']} | "
-                         f"{q['time_ratio_sfepy_over_ours_newton']:.2f} | {q['time_ratio_sfepy_over_ours_process_wall']:.2f} | "
-                         f"{q['time_ratio_sfepy_over_ours_process_cpu']:.2f} | "
-                         f"{q['accuracy_ratio_b_fit']:.2f} | {q['accuracy_ratio_p0_fit']:.2f} |")
+            lines.append(
+                f"| {q['ours']} | h = {q['sfepy_h_m'] * 1e6:.2f} um, {q['linear_solver']} | "
+                f"{q['time_ratio_sfepy_over_ours_newton']:.2f} | {q['time_ratio_sfepy_over_ours_process_wall']:.2f} | "
+                f"{q['time_ratio_sfepy_over_ours_process_cpu']:.2f} | "
+                f"{q['accuracy_ratio_b_fit']:.2f} | {q['accuracy_ratio_p0_fit']:.2f} |"
+            )
     return ratios, lines
 
 
@@ -429,17 +526,24 @@ def run(out_dir: Path) -> dict:
     venv = Path(os.environ.get("ROPEFEM_SFEPY_VENV", str(Path.home() / ".cache" / "sfepy-venv")))
     spy = venv / "bin" / "python"
     if not spy.exists():
-        res = {"skipped": f"SfePy venv not found at {venv} (set ROPEFEM_SFEPY_VENV or create it, see bench/bench_sfepy.py)"}
+        res = {
+            "skipped": f"SfePy venv not found at {venv} (set ROPEFEM_SFEPY_VENV or create it, see bench/bench_sfepy.py)"
+        }
         write_json(out / "sfepy_hertz.json", res)
         return res
-    chk = subprocess.run([str(spy), "-c", "import sfepy, gmsh; print(sfepy.__version__)"], capture_output=True, text=True)
+    chk = subprocess.run(
+        [str(spy), "-c", "import sfepy, gmsh; print(sfepy.__version__)"], capture_output=True, text=True
+    )
     if chk.returncode != 0:
         res = {"skipped": f"SfePy not importable in {venv}: {chk.stderr.strip()[-300:]}"}
         write_json(out / "sfepy_hertz.json", res)
         return res
     has_pardiso = subprocess.run([str(spy), "-c", "import pypardiso"], capture_output=True).returncode == 0
     env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
-    hs = [float(x) for x in os.environ.get("ROPEFEM_SFEPY_H", f"{B_TARGET / 8},{B_TARGET / 16},{B_TARGET / 32}").split(",")]
+    hs = [
+        float(x)
+        for x in os.environ.get("ROPEFEM_SFEPY_H", f"{B_TARGET / 8},{B_TARGET / 16},{B_TARGET / 32}").split(",")
+    ]
     me = Path(__file__).resolve()
     runs = []
     work = out / "sfepy_runs"
@@ -461,8 +565,13 @@ def run(out_dir: Path) -> dict:
         r.update(code=who, h_contact_m=h, linear_solver_requested=ls)
         runs.append(r)
     ratios, lines = tables(runs)
-    res = {"runs": runs, "ratios": ratios, "sfepy_venv": str(venv), "pypardiso": has_pardiso,
-           "loadavg_1_5_15": [round(x, 2) for x in os.getloadavg()]}
+    res = {
+        "runs": runs,
+        "ratios": ratios,
+        "sfepy_venv": str(venv),
+        "pypardiso": has_pardiso,
+        "loadavg_1_5_15": [round(x, 2) for x in os.getloadavg()],
+    }
     write_json(out / "sfepy_hertz.json", res)
     write_text(out / "sfepy_hertz.md", "\n".join(lines) + "\n")
     return {"runs": len(runs), "failed": sum(1 for r in runs if r.get("failed")), "table": str(out / "sfepy_hertz.md")}

@@ -3,6 +3,7 @@
 Each module provides ``run(out_dir: pathlib.Path) -> dict`` and writes its own tables;
 the dicts are gathered into ``<out>/verify.json``.
 """
+
 from bench._runner import run_modules
 
 if __name__ == "__main__":

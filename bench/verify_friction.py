@@ -8,6 +8,7 @@
   mu = 0.12 (P1 and P2): strains, core force, torque, Newton iterations, CPU and wall time.
 Timings are CPU (process) and wall seconds on whatever machine runs it (say whether it was shared).
 """
+
 from __future__ import annotations
 
 import copy
@@ -29,12 +30,23 @@ def _cattaneo() -> list[dict]:
     for mu in (0.12, 0.25):
         for epb in (8.0, 12.0):
             s = cattaneo_cylinders(mu, ratio=0.5, elements_per_b=epb)
-            rows.append({"mu": mu, "elements_per_b": epb, "dofs": s["dofs"], "converged": s["res"].converged,
-                         "newton_iterations": [i["iterations"] for i in s["res"].increments],
-                         "b_fe_m": s["b_fe"], "c_fe_m": s["c_fe"], "c_ref_m": s["c_ref"],
-                         "c_over_c_ref": s["c_fe"] / s["c_ref"],
-                         "stick_centre_over_b": (s["stick_centre_m"] or 0.0) / s["b_fe"],
-                         "Q_fe_over_Q": s["Q_fe"] / s["Q"], "cpu_s": s["cpu_s"], "wall_s": s["wall_s"]})
+            rows.append(
+                {
+                    "mu": mu,
+                    "elements_per_b": epb,
+                    "dofs": s["dofs"],
+                    "converged": s["res"].converged,
+                    "newton_iterations": [i["iterations"] for i in s["res"].increments],
+                    "b_fe_m": s["b_fe"],
+                    "c_fe_m": s["c_fe"],
+                    "c_ref_m": s["c_ref"],
+                    "c_over_c_ref": s["c_fe"] / s["c_ref"],
+                    "stick_centre_over_b": (s["stick_centre_m"] or 0.0) / s["b_fe"],
+                    "Q_fe_over_Q": s["Q_fe"] / s["Q"],
+                    "cpu_s": s["cpu_s"],
+                    "wall_s": s["wall_s"],
+                }
+            )
     return rows
 
 
@@ -54,21 +66,31 @@ def _strand(order: int) -> dict:
         for name, c in (("frictionless", c0), ("friction_mu_0.12", c1)):
             t, cp = time.perf_counter(), time.process_time()
             r = solve_case(c, mesh, progress=False).results
-            out[name] = {"dofs": r["dofs"], "newton_iterations": r["newton_iterations"], "axial_strain": r["axial_strain"],
-                         "axial_strain_mid": r["axial_strain_mid"], "end_torque_Nm": r["end_torque_Nm"],
-                         "core_axial_force_N": r["wires"][0]["axial_force_N"],
-                         "stick_fraction_core_pairs": [p_.get("stick_fraction") for p_ in r["contact_pairs"]
-                                                       if p_["contact_force_N"] > 0],
-                         "cpu_s": time.process_time() - cp, "wall_s": time.perf_counter() - t}
+            out[name] = {
+                "dofs": r["dofs"],
+                "newton_iterations": r["newton_iterations"],
+                "axial_strain": r["axial_strain"],
+                "axial_strain_mid": r["axial_strain_mid"],
+                "end_torque_Nm": r["end_torque_Nm"],
+                "core_axial_force_N": r["wires"][0]["axial_force_N"],
+                "stick_fraction_core_pairs": [
+                    p_.get("stick_fraction") for p_ in r["contact_pairs"] if p_["contact_force_N"] > 0
+                ],
+                "cpu_s": time.process_time() - cp,
+                "wall_s": time.perf_counter() - t,
+            }
         a, b = out["frictionless"], out["friction_mu_0.12"]
-        out["relative_change"] = {k: b[k] / a[k] - 1 for k in ("axial_strain", "axial_strain_mid", "end_torque_Nm",
-                                                               "core_axial_force_N")}
+        out["relative_change"] = {
+            k: b[k] / a[k] - 1 for k in ("axial_strain", "axial_strain_mid", "end_torque_Nm", "core_axial_force_N")
+        }
         return out
 
 
 def run(out_dir: Path) -> dict:
     res = {"cattaneo": _cattaneo(), "strand_P1": _strand(1), "strand_P2": _strand(2)}
     write_json(Path(out_dir) / "friction.json", res)
-    return {"cattaneo_c_over_c_ref": [r["c_over_c_ref"] for r in res["cattaneo"]],
-            "strand_P1_strain_change": res["strand_P1"]["relative_change"]["axial_strain"],
-            "strand_P2_strain_change": res["strand_P2"]["relative_change"]["axial_strain"]}
+    return {
+        "cattaneo_c_over_c_ref": [r["c_over_c_ref"] for r in res["cattaneo"]],
+        "strand_P1_strain_change": res["strand_P1"]["relative_change"]["axial_strain"],
+        "strand_P2_strain_change": res["strand_P2"]["relative_change"]["axial_strain"],
+    }

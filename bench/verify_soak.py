@@ -17,6 +17,7 @@ recorded and asserted:
 
 Timings are wall seconds on whatever machine runs it (say whether it was shared).
 """
+
 from __future__ import annotations
 
 import collections
@@ -36,8 +37,8 @@ from ropefem.io import write_json
 
 N_CASES = 100
 KILL_EVERY_S = 20.0
-RETRIES = 10          # the batch schema's maximum; dask retries and allowed-failures
-FORCES_N = [10_000.0 + 300.0 * i for i in range(N_CASES)]   # 10.0 to 39.7 kN
+RETRIES = 10  # the batch schema's maximum; dask retries and allowed-failures
+FORCES_N = [10_000.0 + 300.0 * i for i in range(N_CASES)]  # 10.0 to 39.7 kN
 # the tests' tiny strand at P2: ~5 s per case on one core (P1 takes ~0.6 s)
 STRAND = TINY_1X6_TOML.replace('name = "tiny-1x6"', 'name = "verify-soak-1x6"').replace("order = 1\n", "order = 2\n")
 
@@ -54,7 +55,7 @@ def _worker_procs() -> list[Any]:
             cmd = " ".join(p.cmdline())
             if "spawn_main" in cmd and "resource_tracker" not in cmd and p.status() != psutil.STATUS_ZOMBIE:
                 procs.append(p)
-        except psutil.Error:   # exited meanwhile
+        except psutil.Error:  # exited meanwhile
             continue
     return procs
 
@@ -79,7 +80,7 @@ class _Killer(threading.Thread):
         self.stop = threading.Event()
         self.kills: list[dict[str, Any]] = []
         self.no_worker_found = 0
-        self.waited = 0   # rounds without a running case (cluster starting, workers restarting)
+        self.waited = 0  # rounds without a running case (cluster starting, workers restarting)
         self.error: str | None = None
         self.rng = random.Random(0)
 
@@ -89,7 +90,7 @@ class _Killer(threading.Thread):
     def run(self) -> None:
         try:
             while not self.stop.wait(self.every_s):
-                if self._all_done():   # the cluster is closing: nothing left to disturb
+                if self._all_done():  # the cluster is closing: nothing left to disturb
                     return
                 if not (self.out_root / "manifest.jsonl").is_file() or not _running(self.out_root):
                     # not before the cases run: a worker killed while the cluster starts fails
@@ -109,8 +110,15 @@ class _Killer(threading.Thread):
                 except ProcessLookupError:
                     continue
                 t = time.time()
-                self.kills.append({"t": t, "t_rel_s": round(t - self.t0, 2), "pid": victim.pid,
-                                   "worker_age_s": round(age, 2), "case": running.get(victim.pid)})
+                self.kills.append(
+                    {
+                        "t": t,
+                        "t_rel_s": round(t - self.t0, 2),
+                        "pid": victim.pid,
+                        "worker_age_s": round(age, 2),
+                        "case": running.get(victim.pid),
+                    }
+                )
         except Exception as exc:  # noqa: BLE001 - reported by the checks
             self.error = f"{type(exc).__name__}: {exc}"
 
@@ -185,8 +193,10 @@ def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]])
     done_counts = {cid: len(dones.get(cid, [])) for cid in ids}
     not_one_done = sorted(cid for cid, n in done_counts.items() if n != 1)
     if not_one_done:
-        bad.append(f"{len(not_one_done)} case(s) without exactly one done event: "
-                   f"{[(c, done_counts[c]) for c in not_one_done[:5]]}")
+        bad.append(
+            f"{len(not_one_done)} case(s) without exactly one done event: "
+            f"{[(c, done_counts[c]) for c in not_one_done[:5]]}"
+        )
     acc_mismatch, skipped_done, rerun_reported = [], [], []
     for cid in ids:
         path = out_root / ".accounting" / f"{cid}.json"
@@ -195,10 +205,16 @@ def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]])
             if d.get("skipped"):
                 skipped_done.append(cid)
             if acc is None or d.get("pid") != acc.get("pid") or d.get("t_end") != acc.get("t_end"):
-                acc_mismatch.append({"id": cid, "done_pid": d.get("pid"), "done_t_end": d.get("t_end"),
-                                     "accounting": None if acc is None else {"pid": acc["pid"], "t_end": acc["t_end"]}})
+                acc_mismatch.append(
+                    {
+                        "id": cid,
+                        "done_pid": d.get("pid"),
+                        "done_t_end": d.get("t_end"),
+                        "accounting": None if acc is None else {"pid": acc["pid"], "t_end": acc["t_end"]},
+                    }
+                )
             elif any(k["pid"] == acc["pid"] and acc["t_end"] <= k["t"] <= d["t"] for k in kills):
-                rerun_reported.append(cid)   # finished, its worker killed before the client recorded it
+                rerun_reported.append(cid)  # finished, its worker killed before the client recorded it
         # the producing run is the last attempt that started
         if acc is not None and starts.get(cid):
             last = max(starts[cid], key=lambda r: r["t"])
@@ -221,13 +237,21 @@ def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]])
         if later:
             restart.append(min(later) - k["t"])
     figures = {
-        "n_cases": len(ids), "n_distinct_ids": len(idset), "n_done": sum(s == "done" for s in status.values()),
-        "n_results_json": len(ids) - len(missing), "n_unconverged": len(unconverged),
-        "n_kills": len(kills), "n_kills_hitting_a_case": sum(1 for k in kills if k["case"]),
-        "killed_cases": killed_cases, "n_start_events": sum(len(s) for s in starts.values()),
-        "extra_starts": extra, "n_extra_starts": sum(extra.values()),
-        "n_done_events": sum(len(d) for d in dones.values()), "n_failed_events": len(failed),
-        "n_unparsable_manifest_lines": unparsable, "n_manifest_lines": len(records) + unparsable,
+        "n_cases": len(ids),
+        "n_distinct_ids": len(idset),
+        "n_done": sum(s == "done" for s in status.values()),
+        "n_results_json": len(ids) - len(missing),
+        "n_unconverged": len(unconverged),
+        "n_kills": len(kills),
+        "n_kills_hitting_a_case": sum(1 for k in kills if k["case"]),
+        "killed_cases": killed_cases,
+        "n_start_events": sum(len(s) for s in starts.values()),
+        "extra_starts": extra,
+        "n_extra_starts": sum(extra.values()),
+        "n_done_events": sum(len(d) for d in dones.values()),
+        "n_failed_events": len(failed),
+        "n_unparsable_manifest_lines": unparsable,
+        "n_manifest_lines": len(records) + unparsable,
         "done_reported_from_stored_accounting": sorted(set(rerun_reported)),
         "ran_reported_by_run_batch": len(result.ran),
         "stale_staging_dirs_left": len(stale),
@@ -235,16 +259,20 @@ def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]])
         "case_time_max_s": round(max(times), 3) if times else None,
         "case_cpu_mean_s": round(sum(cpus) / len(cpus), 3) if cpus else None,
         "case_cpu_total_s": round(sum(cpus), 1) if cpus else None,
-        "kill_to_restarted_worker_start_s": [round(min(restart), 2), round(sum(restart) / len(restart), 2),
-                                             round(max(restart), 2)] if restart else None,   # min, mean, max
+        "kill_to_restarted_worker_start_s": [
+            round(min(restart), 2),
+            round(sum(restart) / len(restart), 2),
+            round(max(restart), 2),
+        ]
+        if restart
+        else None,  # min, mean, max
         "run_batch_wall_s": round(result.wall_s, 2),
         "wall_per_case_s": round(result.wall_s / len(ids), 3),
     }
     return figures, bad
 
 
-def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY_S,
-         workers: int = 2) -> dict[str, Any]:
+def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY_S, workers: int = 2) -> dict[str, Any]:
     from ropefem.batch import load_batch, run_batch
 
     out_dir = Path(out_dir)
@@ -255,7 +283,8 @@ def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY
         forces = [10_000.0 + 30_000.0 * i / n_cases for i in range(n_cases)] if n_cases != N_CASES else FORCES_N
         (work / "soak.toml").write_text(
             f'name = "soak"\nbase_case = "base.toml"\nstages = "solve"\nretries = {RETRIES}\n'
-            f'[sweep]\n"load.axial_force_N" = {forces!r}\n')
+            f'[sweep]\n"load.axial_force_N" = {forces!r}\n'
+        )
         batch = load_batch(work / "soak.toml")
         assert len(set(batch.ids)) == n_cases, f"expected {n_cases} distinct cases, got {len(set(batch.ids))}"
         out_root = work / "out"
@@ -276,12 +305,22 @@ def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY
             bad.append(f"the killer thread failed: {killer.error}")
         if not killer.kills:
             bad.append(f"no worker was killed (no worker process found {killer.no_worker_found} times)")
-        res = {"date": time.strftime("%Y-%m-%d", time.localtime(t0)), "cores": os.cpu_count(), "workers": workers,
-               "case": "tiny 1x6 strand (ropefem.fem.testing.TINY_1X6_TOML), P2, stages = solve",
-               "axial_force_N": [forces[0], forces[-1]], "retries": RETRIES, "kill_every_s": kill_every_s,
-               "wall_s": round(wall, 2), **figures, "worker_processes_left_after": left,
-               "killer_rounds_without_a_running_case": killer.waited, "kills": killer.kills,
-               "checks_failed": bad, "ok": not bad}
+        res = {
+            "date": time.strftime("%Y-%m-%d", time.localtime(t0)),
+            "cores": os.cpu_count(),
+            "workers": workers,
+            "case": "tiny 1x6 strand (ropefem.fem.testing.TINY_1X6_TOML), P2, stages = solve",
+            "axial_force_N": [forces[0], forces[-1]],
+            "retries": RETRIES,
+            "kill_every_s": kill_every_s,
+            "wall_s": round(wall, 2),
+            **figures,
+            "worker_processes_left_after": left,
+            "killer_rounds_without_a_running_case": killer.waited,
+            "kills": killer.kills,
+            "checks_failed": bad,
+            "ok": not bad,
+        }
         write_json(out_dir / "soak.json", res)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -292,5 +331,18 @@ def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY
 
 def run(out_dir: Path) -> dict:
     res = soak(out_dir)
-    return {k: res[k] for k in ("n_cases", "n_done", "n_kills", "n_kills_hitting_a_case", "n_start_events",
-                                "n_extra_starts", "case_time_mean_s", "wall_per_case_s", "wall_s", "ok")}
+    return {
+        k: res[k]
+        for k in (
+            "n_cases",
+            "n_done",
+            "n_kills",
+            "n_kills_hitting_a_case",
+            "n_start_events",
+            "n_extra_starts",
+            "case_time_mean_s",
+            "wall_per_case_s",
+            "wall_s",
+            "ok",
+        )
+    }

@@ -4,6 +4,7 @@
 model in :mod:`dynamics.derive` and returns the :class:`~dynamics.history.LoadHistory` that the
 fatigue stage reads.  The equations are generated once and cached (:mod:`dynamics.codegen`).
 """
+
 from __future__ import annotations
 
 from .history import LoadHistory

@@ -33,6 +33,7 @@ The Kane equations are derived with all six coordinates independent (``M(q) u' =
 the constraint forces enter as ``J^T lambda``: rope tensions are the generalized forces that
 enforce the prescribed rope lengths.
 """
+
 from __future__ import annotations
 
 import sympy as sp
@@ -46,24 +47,62 @@ COORDS = ("q1", "ld", "sh", "thd", "thh", "phi")
 PARAMS = (
     "g",
     # house B (centre of mass position in B, inertia about its centre, Table 4.3)
-    "mB", "xBs", "yBs", "B11", "B22", "B33", "B13",
+    "mB",
+    "xBs",
+    "yBs",
+    "B11",
+    "B22",
+    "B33",
+    "B13",
     # boom C (centre, inclination q2, inertia in the boom frame, Table 4.2)
-    "mC", "xCs", "yCs", "boom_ang", "C11", "C22", "C33", "C12", "C13", "C23",
+    "mC",
+    "xCs",
+    "yCs",
+    "boom_ang",
+    "C11",
+    "C22",
+    "C33",
+    "C12",
+    "C13",
+    "C23",
     # sheave D (centre, radius, axial / diametral inertia, Table 4.4)
-    "mD", "xD", "yD", "Rs", "Dax", "Ddi",
+    "mD",
+    "xD",
+    "yD",
+    "Rs",
+    "Dax",
+    "Ddi",
     # drag fairlead, drag rope mass (current), drag chain
-    "xB1", "yB1", "mG", "lc", "mCh",
+    "xB1",
+    "yB1",
+    "mG",
+    "lc",
+    "mCh",
     # hoist rope mass (current)
     "mE",
     # rigging body: length E1F1, mass, axial and transverse inertia about its centre
-    "LR", "mR", "IRa", "IRt",
+    "LR",
+    "mR",
+    "IRa",
+    "IRt",
     # bucket point in the rigging frame (from the rigging centre F*), bucket mass (current)
-    "hx", "hy", "mH",
+    "hx",
+    "hy",
+    "mH",
     # bucket base point in the rigging frame, bank line (point A, unit outward normal n)
-    "px", "py", "xA", "yA", "nbx", "nby",
+    "px",
+    "py",
+    "xA",
+    "yA",
+    "nbx",
+    "nby",
     # applied forces in the boom plane: on the bucket (cutting + soil pick-up), on the drag
     # rope (ground friction) at distance s3 from the fairlead
-    "Fbx", "Fby", "Ffx", "Ffy", "s3",
+    "Fbx",
+    "Fby",
+    "Ffx",
+    "Ffy",
+    "s3",
 )
 
 _GAUSS = (sp.Rational(1, 2) - sp.sqrt(3) / 6, sp.Rational(1, 2) + sp.sqrt(3) / 6)
@@ -91,7 +130,7 @@ def build_model():
     def vec(x, y):
         return x * B.x + y * B.y
 
-    parts = []          # (name, object) with potential energy set
+    parts = []  # (name, object) with potential energy set
     loads = []
 
     def particle(name, point, mass):
@@ -160,11 +199,24 @@ def build_model():
     P3.set_vel(N, P3.pos_from(O).dt(N) + qd[1] * vec(gx, gy))
     loads.append((P3, vec(p["Ffx"], p["Ffy"])))
 
-    geo = [q1, ld, sh - p["Rs"] * thh, E1x - E1hx, E1y - E1hy,
-           (Px - p["xA"]) * p["nbx"] + (Py - p["yA"]) * p["nby"], phi]
-    points = {"H1": (H1x, H1y), "E1": (E1x, E1y), "F1": (F1x, F1y), "P": (Px, Py),
-              "D1": (D1x, D1y), "P3v": (P3.vel(N).dot(B.x), P3.vel(N).dot(B.y)),
-              "H1v": (H1.vel(N).dot(B.x), H1.vel(N).dot(B.y))}
+    geo = [
+        q1,
+        ld,
+        sh - p["Rs"] * thh,
+        E1x - E1hx,
+        E1y - E1hy,
+        (Px - p["xA"]) * p["nbx"] + (Py - p["yA"]) * p["nby"],
+        phi,
+    ]
+    points = {
+        "H1": (H1x, H1y),
+        "E1": (E1x, E1y),
+        "F1": (F1x, F1y),
+        "P": (Px, Py),
+        "D1": (D1x, D1y),
+        "P3v": (P3.vel(N).dot(B.x), P3.vel(N).dot(B.y)),
+        "H1v": (H1.vel(N).dot(B.x), H1.vel(N).dot(B.y)),
+    }
     return dict(t=t, q=q, qd=qd, P=P, N=N, B=B, parts=parts, loads=loads, geo=geo, points=points)
 
 

@@ -3,6 +3,7 @@
 Columns are SI: time in s, tensions in N, torque in N·m, lengths in m, angles in rad.
 ``loads.csv`` is its on-disk form; :meth:`LoadHistory.read_csv` reads it back exactly.
 """
+
 from __future__ import annotations
 
 import csv
@@ -25,11 +26,11 @@ class LoadHistory:
     """Time series of rope loads over one duty cycle (or several, back to back)."""
 
     t_s: np.ndarray
-    phase: np.ndarray                      # str per sample: 'dig', 'hoist_swing', 'dump', 'return', ...
+    phase: np.ndarray  # str per sample: 'dig', 'hoist_swing', 'dump', 'return', ...
     drag_tension_N: np.ndarray
     hoist_tension_N: np.ndarray
-    extra: dict[str, np.ndarray] = field(default_factory=dict)   # swing_torque_Nm, rope lengths, ...
-    meta: dict = field(default_factory=dict)                    # machine name, case hash, limits
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # swing_torque_Nm, rope lengths, ...
+    meta: dict = field(default_factory=dict)  # machine name, case hash, limits
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -51,8 +52,13 @@ class LoadHistory:
         return float(self.t_s[-1] - self.t_s[0])
 
     def columns(self) -> dict[str, np.ndarray]:
-        return {"t_s": self.t_s, "phase": self.phase, "drag_tension_N": self.drag_tension_N,
-                "hoist_tension_N": self.hoist_tension_N, **self.extra}
+        return {
+            "t_s": self.t_s,
+            "phase": self.phase,
+            "drag_tension_N": self.drag_tension_N,
+            "hoist_tension_N": self.hoist_tension_N,
+            **self.extra,
+        }
 
     def to_csv_text(self) -> str:
         cols = self.columns()
@@ -67,7 +73,7 @@ class LoadHistory:
         return write_text(path, self.to_csv_text())
 
     @classmethod
-    def read_csv(cls, path: str | Path, meta: dict | None = None) -> "LoadHistory":
+    def read_csv(cls, path: str | Path, meta: dict | None = None) -> LoadHistory:
         with open(path, newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
         header, body = rows[0], rows[1:]
@@ -77,5 +83,11 @@ class LoadHistory:
         data = {h: [r[i] for r in body] for i, h in enumerate(header)}
         phase = np.array(data.pop("phase", ["-"] * len(body)), dtype=object)
         num = {k: np.array(v, dtype=float) for k, v in data.items()}
-        return cls(t_s=num.pop("t_s"), phase=phase, drag_tension_N=num.pop("drag_tension_N"),
-                   hoist_tension_N=num.pop("hoist_tension_N"), extra=num, meta=dict(meta or {}))
+        return cls(
+            t_s=num.pop("t_s"),
+            phase=phase,
+            drag_tension_N=num.pop("drag_tension_N"),
+            hoist_tension_N=num.pop("hoist_tension_N"),
+            extra=num,
+            meta=dict(meta or {}),
+        )

@@ -3,6 +3,7 @@
 All positions are in the house frame (x outward along the boom, y up, origin on the swing axis
 at bench level).  Angles in rad.
 """
+
 from __future__ import annotations
 
 import math
@@ -25,17 +26,17 @@ def _rot(phi: float) -> tuple[np.ndarray, np.ndarray]:
 class Machine:
     """Numeric model of one machine case (everything the simulation needs, SI)."""
 
-    p: np.ndarray                 # parameter vector in derive.PARAMS order (variable masses at t=0)
-    lam_rope: float               # rope mass per metre (kg/m)
+    p: np.ndarray  # parameter vector in derive.PARAMS order (variable masses at t=0)
+    lam_rope: float  # rope mass per metre (kg/m)
     tare_kg: float
-    fill_rate: float              # kg/s
+    fill_rate: float  # kg/s
     rated_total_kg: float
-    bank_slope: float             # rad
-    bank_t: np.ndarray            # unit tangent of the bank, toward the machine (up the face)
-    bank_n: np.ndarray            # unit outward normal
-    phi_dig: float                # rigging angle while the bucket sits on the bank
-    q0: np.ndarray                # initial coordinates (bucket on the bank)
-    cut_force_N: float            # |Fct| (3.70), 0 if disabled
+    bank_slope: float  # rad
+    bank_t: np.ndarray  # unit tangent of the bank, toward the machine (up the face)
+    bank_n: np.ndarray  # unit outward normal
+    phi_dig: float  # rigging angle while the bucket sits on the bank
+    q0: np.ndarray  # initial coordinates (bucket on the bank)
+    cut_force_N: float  # |Fct| (3.70), 0 if disabled
     carry_angle: float
     friction: dict
     limits: dict
@@ -75,8 +76,13 @@ def machine_from_case(case: dict) -> Machine:
     yB1 = H["fairlead_height_m"]
     xB1 = xBs + H["fairlead_forward_m"]
     yBs = yB1 + H["fairlead_below_com_m"]
-    put("mB", H["mass_kg"]); put("xBs", xBs); put("yBs", yBs)
-    put("B11", H["I11_kgm2"]); put("B22", H["I22_kgm2"]); put("B33", H["I33_kgm2"]); put("B13", H["I13_kgm2"])
+    put("mB", H["mass_kg"])
+    put("xBs", xBs)
+    put("yBs", yBs)
+    put("B11", H["I11_kgm2"])
+    put("B22", H["I22_kgm2"])
+    put("B33", H["I33_kgm2"])
+    put("B13", H["I13_kgm2"])
     # boom: foot B2 = B1 + L0 b2; tip C1 = B2 + (L5+L6) c1; sheave centre D* = C1 - L7 c2
     q2 = math.radians(Bm["angle_deg"])
     c1 = np.array([math.cos(q2), math.sin(q2)])
@@ -85,21 +91,36 @@ def machine_from_case(case: dict) -> Machine:
     Cs = B2 + Bm["com_from_foot_m"] * c1
     C1 = B2 + Bm["length_m"] * c1
     Dc = C1 - Bm["point_to_sheave_m"] * c2
-    put("mC", Bm["mass_kg"]); put("xCs", Cs[0]); put("yCs", Cs[1]); put("boom_ang", q2)
+    put("mC", Bm["mass_kg"])
+    put("xCs", Cs[0])
+    put("yCs", Cs[1])
+    put("boom_ang", q2)
     for k in ("11", "22", "33", "12", "13", "23"):
         put("C" + k, Bm[f"I{k}_kgm2"])
-    put("mD", S["mass_kg"]); put("xD", Dc[0]); put("yD", Dc[1]); put("Rs", S["radius_m"])
-    put("Dax", S["I_axle_kgm2"]); put("Ddi", S["I_diametral_kgm2"])
-    put("xB1", xB1); put("yB1", yB1); put("lc", D["chain_length_m"]); put("mCh", D["chain_mass_kg"])
+    put("mD", S["mass_kg"])
+    put("xD", Dc[0])
+    put("yD", Dc[1])
+    put("Rs", S["radius_m"])
+    put("Dax", S["I_axle_kgm2"])
+    put("Ddi", S["I_diametral_kgm2"])
+    put("xB1", xB1)
+    put("yB1", yB1)
+    put("lc", D["chain_length_m"])
+    put("mCh", D["chain_mass_kg"])
     # rigging: a slender body E1F1; bucket hangs hoist_chain_m below E1 at the level angle
     LR, mR = R["length_m"], R["mass_kg"]
-    put("LR", LR); put("mR", mR); put("IRt", mR * LR ** 2 / 12.0); put("IRa", mR * 0.5 ** 2 / 2.0)
+    put("LR", LR)
+    put("mR", mR)
+    put("IRt", mR * LR**2 / 12.0)
+    put("IRa", mR * 0.5**2 / 2.0)
     phil = math.radians(R["level_angle_deg"])
     f1, f2 = _rot(phil)
-    h = LR / 2 * f1 + np.array([0.0, -R["hoist_chain_m"]])   # F* -> H1 at the level pose
-    put("hx", h @ f1); put("hy", h @ f2)
-    pb = np.array([0.0, -Bk["base_height_m"]])               # H1 -> base point at the level pose
-    put("px", pb @ f1); put("py", pb @ f2)
+    h = LR / 2 * f1 + np.array([0.0, -R["hoist_chain_m"]])  # F* -> H1 at the level pose
+    put("hx", h @ f1)
+    put("hy", h @ f2)
+    pb = np.array([0.0, -Bk["base_height_m"]])  # H1 -> base point at the level pose
+    put("px", pb @ f1)
+    put("py", pb @ f2)
     # digging: bucket base flat on the bank; the bank rises toward the machine at slope beta
     beta = math.radians(case["bank"]["slope_deg"])
     phi_dig = phil - beta
@@ -113,23 +134,46 @@ def machine_from_case(case: dict) -> Machine:
     Fs = F1 + LR / 2 * f1d
     H1 = Fs + p[IDX["hx"]] * f1d + p[IDX["hy"]] * f2d
     P0 = H1 + p[IDX["px"]] * f1d + p[IDX["py"]] * f2d
-    put("xA", P0[0]); put("yA", P0[1]); put("nbx", bank_n[0]); put("nby", bank_n[1])
+    put("xA", P0[0])
+    put("yA", P0[1])
+    put("nbx", bank_n[0])
+    put("nby", bank_n[1])
     # hoist rope from the sheave tangent point to E1 (E1 - D* = R(thh) (Rs, -sh))
     E1 = F1 + LR * f1d
     d = E1 - Dc
     Rs = S["radius_m"]
-    sh0 = math.sqrt(max(d @ d - Rs ** 2, 1e-12))
+    sh0 = math.sqrt(max(d @ d - Rs**2, 1e-12))
     thh0 = math.atan2(d[1], d[0]) - math.atan2(-sh0, Rs)
     thh0 = (thh0 + math.pi) % (2 * math.pi) - math.pi
     q0 = np.array([0.0, ld0, sh0, thd0, thh0, phi_dig])
     lam = case["ropes"]["mass_per_m_kg"]
-    put("mG", lam * ld0); put("mE", lam * sh0); put("mH", Bk["tare_kg"])
+    put("mG", lam * ld0)
+    put("mE", lam * sh0)
+    put("mH", Bk["tare_kg"])
     fr = dict(case["friction"])
     fr["d_r"] = fr["d_c"] = case["ropes"]["diameter_m"]
-    info = {"fairlead_B1_m": [xB1, yB1], "boom_foot_B2_m": B2.tolist(), "boom_point_C1_m": C1.tolist(),
-            "sheave_centre_m": Dc.tolist(), "house_com_m": [xBs, yBs], "bank_point_m": P0.tolist()}
-    return Machine(p=p, lam_rope=lam, tare_kg=Bk["tare_kg"], fill_rate=Bk["fill_rate_kg_per_s"],
-                   rated_total_kg=Bk["rated_total_kg"], bank_slope=beta, bank_t=bank_t, bank_n=bank_n,
-                   phi_dig=phi_dig, q0=q0, cut_force_N=cutting_force(case),
-                   carry_angle=math.radians(case["cutting"]["carry_angle_deg"]), friction=fr,
-                   limits=dict(case["limits"]), info=info)
+    info = {
+        "fairlead_B1_m": [xB1, yB1],
+        "boom_foot_B2_m": B2.tolist(),
+        "boom_point_C1_m": C1.tolist(),
+        "sheave_centre_m": Dc.tolist(),
+        "house_com_m": [xBs, yBs],
+        "bank_point_m": P0.tolist(),
+    }
+    return Machine(
+        p=p,
+        lam_rope=lam,
+        tare_kg=Bk["tare_kg"],
+        fill_rate=Bk["fill_rate_kg_per_s"],
+        rated_total_kg=Bk["rated_total_kg"],
+        bank_slope=beta,
+        bank_t=bank_t,
+        bank_n=bank_n,
+        phi_dig=phi_dig,
+        q0=q0,
+        cut_force_N=cutting_force(case),
+        carry_angle=math.radians(case["cutting"]["carry_angle_deg"]),
+        friction=fr,
+        limits=dict(case["limits"]),
+        info=info,
+    )

@@ -4,6 +4,7 @@ A rope length or the swing angle follows ``x(t) = x0 + int v``, with ``v`` linea
 so velocities are continuous (no impulsive rope snatch) and accelerations jump only at knots,
 where the integrator is restarted.
 """
+
 from __future__ import annotations
 
 from bisect import bisect_right
@@ -16,9 +17,9 @@ __all__ = ["Profile", "trapezoid_knots"]
 
 @dataclass
 class Profile:
-    t: np.ndarray      # knot times (s), strictly increasing
-    v: np.ndarray      # velocity at the knots
-    x0: float          # position at t[0]
+    t: np.ndarray  # knot times (s), strictly increasing
+    v: np.ndarray  # velocity at the knots
+    x0: float  # position at t[0]
 
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, float)
@@ -41,17 +42,18 @@ class Profile:
         a = self._a[k]
         return self._x[k] + V[k] * tau + 0.5 * a * tau * tau, V[k] + a * tau, a
 
-    def extend(self, t_knots, v_knots) -> "Profile":
+    def extend(self, t_knots, v_knots) -> Profile:
         """A copy with extra knots appended (times after the last one)."""
         return Profile(np.concatenate([self.t, t_knots]), np.concatenate([self.v, v_knots]), self.x0)
 
-    def scaled(self, k: float) -> "Profile":
+    def scaled(self, k: float) -> Profile:
         """The same path run ``k`` times slower (t -> k t, v -> v / k)."""
         return Profile(self.t * k, self.v / k, self.x0)
 
 
-def trapezoid_knots(t0: float, t1: float, v0: float, delta: float, ramp: float,
-                    v_end: float = 0.0) -> tuple[list[float], list[float]]:
+def trapezoid_knots(
+    t0: float, t1: float, v0: float, delta: float, ramp: float, v_end: float = 0.0
+) -> tuple[list[float], list[float]]:
     """Knots after ``t0`` of a move by ``delta`` over [t0, t1]: v0 -> cruise (ramp), cruise, -> v_end (ramp).
 
     The cruise speed solves ``delta = v0 r/2 + vc (T - r) + v_end r/2``.

@@ -1,7 +1,7 @@
 """Run -> LoadHistory, the dynamics.json summary (peaks, limits, flags) and loads.png."""
+
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -53,23 +53,36 @@ def history_from_run(case: dict, run) -> LoadHistory:
     }
     W = d["W"]
     E = d["T"] + d["V"]
-    energy = {"actuator_work_J": float(W[-1, 0] - W[0, 0]),
-              "delta_kinetic_plus_potential_J": float(E[-1] - E[0]),
-              "dissipated_J": float(-(W[-1, 1] - W[0, 1])),
-              "mass_change_J": float(-(W[-1, 2] - W[0, 2]))}
+    energy = {
+        "actuator_work_J": float(W[-1, 0] - W[0, 0]),
+        "delta_kinetic_plus_potential_J": float(E[-1] - E[0]),
+        "dissipated_J": float(-(W[-1, 1] - W[0, 1])),
+        "mass_change_J": float(-(W[-1, 2] - W[0, 2])),
+    }
     bal = energy["delta_kinetic_plus_potential_J"] + energy["dissipated_J"] + energy["mass_change_J"]
-    energy["balance_rel_error"] = float(abs(energy["actuator_work_J"] - bal) / max(abs(energy["actuator_work_J"]), 1e-30))
+    energy["balance_rel_error"] = float(
+        abs(energy["actuator_work_J"] - bal) / max(abs(energy["actuator_work_J"]), 1e-30)
+    )
     from .codegen import derivation_key
 
-    meta = {"machine": case["name"], "limits": dict(m.limits), "energy": energy, "time_scale": scale,
-            "derivation": derivation_key(), "cutting_force_N": m.cut_force_N,
-            "phases": [[n, a, b] for n, a, b in sched.bounds], "geometry": m.info}
-    return LoadHistory(t_s=t, phase=np.asarray(phase, dtype=object), drag_tension_N=Td, hoist_tension_N=Th,
-                       extra=extra, meta=meta)
+    meta = {
+        "machine": case["name"],
+        "limits": dict(m.limits),
+        "energy": energy,
+        "time_scale": scale,
+        "derivation": derivation_key(),
+        "cutting_force_N": m.cut_force_N,
+        "phases": [[n, a, b] for n, a, b in sched.bounds],
+        "geometry": m.info,
+    }
+    return LoadHistory(
+        t_s=t, phase=np.asarray(phase, dtype=object), drag_tension_N=Td, hoist_tension_N=Th, extra=extra, meta=meta
+    )
 
 
 def _i(k):
     from .params import IDX
+
     return IDX[k]
 
 
@@ -93,16 +106,22 @@ def summary(h: LoadHistory) -> dict:
     dig = ph == "dig"
     flags = []
     if peaks["drag_tension_N"]["value"] > lim["drag_N"]:
-        flags.append(f"drag tension {peaks['drag_tension_N']['value']:.4g} N above the machine limit {lim['drag_N']:.4g} N "
-                     f"at t = {peaks['drag_tension_N']['t_s']:.2f} s")
+        flags.append(
+            f"drag tension {peaks['drag_tension_N']['value']:.4g} N above the machine limit {lim['drag_N']:.4g} N "
+            f"at t = {peaks['drag_tension_N']['t_s']:.2f} s"
+        )
     if peaks["hoist_tension_N"]["value"] > lim["hoist_N"]:
-        flags.append(f"hoist tension {peaks['hoist_tension_N']['value']:.4g} N above the machine limit {lim['hoist_N']:.4g} N "
-                     f"at t = {peaks['hoist_tension_N']['t_s']:.2f} s")
+        flags.append(
+            f"hoist tension {peaks['hoist_tension_N']['value']:.4g} N above the machine limit {lim['hoist_N']:.4g} N "
+            f"at t = {peaks['hoist_tension_N']['t_s']:.2f} s"
+        )
     for name, col in (("drag", h.drag_tension_N), ("hoist", h.hoist_tension_N)):
         neg = col < -1.0
         if np.any(neg):
-            flags.append(f"{name} rope would push (tension {col.min():.4g} N at t = {t[np.argmin(col)]:.2f} s): "
-                         "a rigid-rope result, the rope would go slack there")
+            flags.append(
+                f"{name} rope would push (tension {col.min():.4g} N at t = {t[np.argmin(col)]:.2f} s): "
+                "a rigid-rope result, the rope would go slack there"
+            )
     if np.any(dig & (ex["bank_reaction_N"] < 0)):
         flags.append("bucket lifts off the bank while digging (negative bank reaction)")
     for name in ("hoist_slack_m", "drag_slack_m"):
@@ -111,7 +130,9 @@ def summary(h: LoadHistory) -> dict:
     # 5 cm: below that a point-mass bucket's base point dipping under a planar bank is noise
     if np.any(ex["bank_clearance_m"][~dig] < -0.05):
         i = int(np.argmin(np.where(dig, np.inf, ex["bank_clearance_m"])))
-        flags.append(f"bucket below the bank line while hanging ({ex['bank_clearance_m'][i]:.3g} m at t = {t[i]:.2f} s)")
+        flags.append(
+            f"bucket below the bank line while hanging ({ex['bank_clearance_m'][i]:.3g} m at t = {t[i]:.2f} s)"
+        )
     res = float(np.max(ex["constraint_residual_m"]))
     return {
         "machine": h.meta["machine"],
@@ -120,8 +141,10 @@ def summary(h: LoadHistory) -> dict:
         "phases": h.meta["phases"],
         "peaks": peaks,
         "limits": {"drag_N": lim["drag_N"], "hoist_N": lim["hoist_N"]},
-        "limit_utilisation": {"drag": peaks["drag_tension_N"]["value"] / lim["drag_N"],
-                              "hoist": peaks["hoist_tension_N"]["value"] / lim["hoist_N"]},
+        "limit_utilisation": {
+            "drag": peaks["drag_tension_N"]["value"] / lim["drag_N"],
+            "hoist": peaks["hoist_tension_N"]["value"] / lim["hoist_N"],
+        },
         "cutting_force_Fct_N": h.meta["cutting_force_N"],
         "max_constraint_residual_m": res,
         "energy": h.meta["energy"],
@@ -133,6 +156,7 @@ def summary(h: LoadHistory) -> dict:
 
 def plot(h: LoadHistory, path: Path) -> Path:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

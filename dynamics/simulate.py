@@ -19,6 +19,7 @@ Which constraints fix the one free angle of the planar loop, phase by phase:
 * ``hoist_swing``, ``dump``, ``return``: both rope lengths prescribed (rows 1, 2); the remaining
   angle (the rigging pitch) is free and follows the rigging's own dynamics.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,10 +37,9 @@ from .profiles import Profile, trapezoid_knots
 __all__ = ["Run", "run_cycle", "PHASES", "ROWS"]
 
 PHASES = ("dig", "hoist_swing", "dump", "return")
-ROWS = {"dig": (0, 1, 3, 4, 5, 6), "hoist_swing": (0, 1, 2, 3, 4), "dump": (0, 2, 3, 4),
-        "return": (0, 1, 2, 3, 4)}
+ROWS = {"dig": (0, 1, 3, 4, 5, 6), "hoist_swing": (0, 1, 2, 3, 4), "dump": (0, 2, 3, 4), "return": (0, 1, 2, 3, 4)}
 
-LENGTH_ROWS = (1, 2, 3, 4, 5)      # rows measured in metres (for the residual)
+LENGTH_ROWS = (1, 2, 3, 4, 5)  # rows measured in metres (for the residual)
 _DEBUG = bool(os.environ.get("ROPEFEM_DYNAMICS_DEBUG"))
 
 
@@ -52,7 +52,7 @@ class Schedule:
     drag: Profile
     hoist: Profile | None
     scale: float
-    drag_return: Profile | None = None     # drag profile after the slack dump (built at its start)
+    drag_return: Profile | None = None  # drag profile after the slack dump (built at its start)
     t_return: float = math.inf
 
     def phase_at(self, t: float) -> str:
@@ -70,7 +70,7 @@ class Run:
     phase: np.ndarray
     q: np.ndarray
     u: np.ndarray
-    lam: np.ndarray          # (n, 7) multipliers, 0 where a row is inactive
+    lam: np.ndarray  # (n, 7) multipliers, 0 where a row is inactive
     data: dict = field(default_factory=dict)
     machine: Machine | None = None
     schedule: Schedule | None = None
@@ -117,7 +117,7 @@ class Model:
         if phase != "dig":
             return Fb, Ff
         vH = G[:, 0:2].T @ u
-        Fb = -mdot * vH                                  # soil picked up from rest (momentum)
+        Fb = -mdot * vH  # soil picked up from rest (momentum)
         F = self.m.cut_force_N
         if F > 0.0:
             # D2 fix: the resistance opposes the bucket's travel up the bank, inclined by ca
@@ -142,7 +142,7 @@ class Model:
         B1 = m.p[[IDX["xB1"], IDX["yB1"]]]
         A = m.p[[IDX["xA"], IDX["yA"]]]
         y = -float((B1 + ld * g_ - A) @ m.bank_n)
-        sd = -float(g_ @ m.bank_n)                 # sin of the rope-bank angle (rope going in)
+        sd = -float(g_ @ m.bank_n)  # sin of the rope-bank angle (rope going in)
         if y <= 0.0 or sd <= 1e-6:
             return np.zeros(2)
         lsub = min(y / sd, ld)
@@ -150,14 +150,14 @@ class Model:
         # velocity of the rope material at s3: sliding ld' along g plus the turn of the rope
         v3 = u[1] * g_ + p[IDX["s3"]] * u[3] * np.array([-math.sin(thd), -math.cos(thd)])
         vh, vv = v3
-        Ac = fr["d_r"] * lsub                                                  # (3.74)
+        Ac = fr["d_r"] * lsub  # (3.74)
         grav, rho, dc = p[IDX["g"]], fr["soil_density_kg_m3"], fr["d_c"]
         sgh, sgv = math.tanh(vh / 0.01), math.tanh(vv / 0.01)
-        Fdh = -sgh * fr["beta"] * Ac * vh * vh                              # (3.75)
-        Fdv = -sgv * fr["beta"] * Ac * vv * vv                              # (3.76)
+        Fdh = -sgh * fr["beta"] * Ac * vh * vh  # (3.75)
+        Fdv = -sgv * fr["beta"] * Ac * vv * vv  # (3.76)
         Vol = lsub * math.pi * dc * dc / 4.0
-        Fsv = -sgv * (y / dc) ** fr["exponent"] * fr["eta_v"] * grav * rho * Vol   # (3.77)
-        Fsh = -sgh * y * y * fr["eta_h"] * grav * rho * dc                  # (3.78)
+        Fsv = -sgv * (y / dc) ** fr["exponent"] * fr["eta_v"] * grav * rho * Vol  # (3.77)
+        Fsh = -sgh * y * y * fr["eta_h"] * grav * rho * dc  # (3.78)
         return np.array([Fdh + Fsh, Fdv + Fsv])
 
     # ---- prescribed motion ------------------------------------------------------------------
@@ -178,11 +178,11 @@ class Model:
         tr = t if t_ref is None else t_ref
         mH, mdot = self.bucket_mass(tr)
         p = self.m.with_masses(q[1], q[2], mH)
-        ql, ul = list(map(float, q)), list(map(float, u))   # floats: ~4x faster than numpy scalars
+        ql, ul = list(map(float, q)), list(map(float, u))  # floats: ~4x faster than numpy scalars
         M, f0, G, C, J, Jdq, dE = self.f.terms(ql, ul, p.tolist())
         G = np.array(G).reshape(6, 4)
         Fb, Ff = self.applied(q, u, p, G, mdot, phase)
-        if Ff[0] or Ff[1]:   # friction moved the application point s3: re-evaluate its partials
+        if Ff[0] or Ff[1]:  # friction moved the application point s3: re-evaluate its partials
             M, f0, G, C, J, Jdq, dE = self.f.terms(ql, ul, p.tolist())
             G = np.array(G).reshape(6, 4)
         F = np.concatenate([Fb, Ff])
@@ -190,8 +190,8 @@ class Model:
         # viscous damping in the rigging hitches F1 (drag chain) and E1 (hoist rope): torques
         # -c w on the rigging and +c w on the rope, w = relative rotation rate (dissipative)
         c = self.c_hitch
-        w1 = u[5] + u[3]          # rigging angle minus drag rope angle (-thd)
-        w2 = u[5] - u[4]          # rigging angle minus hoist rope angle (thh - pi/2)
+        w1 = u[5] + u[3]  # rigging angle minus drag rope angle (-thd)
+        w2 = u[5] - u[4]  # rigging angle minus hoist rope angle (thh - pi/2)
         Qd = np.array([0.0, 0.0, 0.0, -c * w1, c * w2, -c * (w1 + w2)])
         fv += Qd
         A = ROWS[phase]
@@ -211,8 +211,8 @@ class Model:
         sol = np.linalg.solve(K, np.concatenate([fv, gam]))
         lam = np.zeros(7)
         lam[list(A)] = sol[6:]
-        v = G.T @ u                                 # in-plane velocities of H1 and P3
-        P_act = float(lam @ Ju)                     # only prescribed rows do work (others scleronomic)
+        v = G.T @ u  # in-plane velocities of H1 and P3
+        P_act = float(lam @ Ju)  # only prescribed rows do work (others scleronomic)
         P_app = float(F @ v) + float(Qd @ u)
         lr = self.m.lam_rope
         P_m = dE[0] * lr * u[1] + dE[1] * lr * u[2] + dE[2] * mdot
@@ -244,7 +244,7 @@ class Model:
         b = list(f0)
         P_app = 0.0
         Fx = Fy = 0.0
-        if phase == "dig":     # cutting resistance + soil pick-up on the bucket (see applied())
+        if phase == "dig":  # cutting resistance + soil pick-up on the bucket (see applied())
             vx = sum(G[4 * i] * u[i] for i in range(6))
             vy = sum(G[4 * i + 1] * u[i] for i in range(6))
             Fx, Fy = -mdot * vx, -mdot * vy
@@ -266,14 +266,14 @@ class Model:
         s1 = (sc.drag_return if (sc.drag_return is not None and t >= sc.t_return) else sc.drag)(t)
         s2 = sc.hoist(t) if sc.hoist is not None else (0.0, 0.0, 0.0)
         ref = {0: s0, 1: s1, 2: s2, 6: (self.m.phi_dig, 0.0, 0.0)}
-        K = [M[6 * i:6 * i + 6] + [-J[6 * k + i] for k in A] for i in range(6)]
+        K = [M[6 * i : 6 * i + 6] + [-J[6 * k + i] for k in A] for i in range(6)]
         b[3] -= c * w1
         b[4] += c * w2
         b[5] -= c * (w1 + w2)
         al, be = self.alpha, self.beta
         Jus = []
         for k in A:
-            row = J[6 * k:6 * k + 6]
+            row = J[6 * k : 6 * k + 6]
             K.append(row + [0.0] * len(A))
             Ju = row[0] * u[0] + row[1] * u[1] + row[2] * u[2] + row[3] * u[3] + row[4] * u[4] + row[5] * u[5]
             Jus.append(Ju)
@@ -342,17 +342,28 @@ def build_schedule(model: Model, scale: float = 1.0) -> Schedule:
     ta, td = cyc["swing_accel_s"], cyc["swing_delay_s"]
     vc = dq / (T2 - T1 - td - ta)
     vr = -dq / (T4 - T3 - ta)
-    swing = Profile([0.0, T1 + td, T1 + td + ta, T2 - ta, T2, T3, T3 + ta, T4 - ta, T4],
-                    [0.0, 0.0, vc, vc, 0.0, 0.0, vr, vr, 0.0], 0.0)
+    swing = Profile(
+        [0.0, T1 + td, T1 + td + ta, T2 - ta, T2, T3, T3 + ta, T4 - ta, T4],
+        [0.0, 0.0, vc, vc, 0.0, 0.0, vr, vr, 0.0],
+        0.0,
+    )
     vd, ramp = cyc["drag_speed_dig_m_s"], cyc["ramp_s"]
     tk, vk = [0.0, T1], [-vd, -vd]
     a, b = trapezoid_knots(T1, T2, -vd, cyc["drag_out_hoist_m"], ramp)
-    tk += a; vk += b
+    tk += a
+    vk += b
     a, b = trapezoid_knots(T2, T3, 0.0, cyc["drag_out_dump_m"], ramp)
-    tk += a; vk += b
-    drag = Profile(tk, vk, m.q0[1])      # dig, hoist_swing, then the (slack) pay-out while dumping
-    sc = Schedule(bounds=[(n, a_ * scale, b_ * scale) for n, a_, b_ in bounds], swing=swing.scaled(scale),
-                  drag=drag.scaled(scale), hoist=None, scale=scale, t_return=T3 * scale)
+    tk += a
+    vk += b
+    drag = Profile(tk, vk, m.q0[1])  # dig, hoist_swing, then the (slack) pay-out while dumping
+    sc = Schedule(
+        bounds=[(n, a_ * scale, b_ * scale) for n, a_, b_ in bounds],
+        swing=swing.scaled(scale),
+        drag=drag.scaled(scale),
+        hoist=None,
+        scale=scale,
+        t_return=T3 * scale,
+    )
     return sc
 
 
@@ -372,16 +383,26 @@ def hoist_profile(model: Model, T1: float, lh1: float, v1: float, lh0: float, sc
     ramp = cyc["ramp_s"]
     tk, vk = [T1], [v1]
     a, b = trapezoid_knots(T1, T2, v1, -cyc["hoist_in_m"], ramp)
-    tk += a; vk += b
+    tk += a
+    vk += b
     a, b = trapezoid_knots(T2, T3, 0.0, 0.0, ramp)
-    tk += a; vk += b
+    tk += a
+    vk += b
     pr = Profile(tk, vk, lh1)
     a, b = trapezoid_knots(T3, T4, 0.0, lh0 - cyc["return_clearance_m"] - pr(T3)[0], ramp)
     return pr.extend(a, b).scaled(scale)
 
 
-def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: float | None = None,
-              fns=None, x0: np.ndarray | None = None, t0: float = 0.0, hoist: Profile | None = None) -> Run:
+def run_cycle(
+    case: dict,
+    progress: bool = True,
+    scale: float = 1.0,
+    t_end: float | None = None,
+    fns=None,
+    x0: np.ndarray | None = None,
+    t0: float = 0.0,
+    hoist: Profile | None = None,
+) -> Run:
     """Integrate the cycle (or [t0, t_end] of it, ``scale`` times slower) and sample it.
 
     ``x0`` (q, u) and ``hoist`` allow starting after digging (used by the verification tests).
@@ -396,7 +417,6 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
     T_all = sched.bounds[-1][2]
     t_end = T_all if t_end is None else min(t_end, T_all)
     dt = s["output_dt_s"] * scale
-    T1 = sched.bounds[0][2]
     p0 = model.m.with_masses(model.m.q0[1], model.m.q0[2], model.m.tare_kg)
     lh_geo0 = float(model.f.terms(model.m.q0, np.zeros(6), p0)[3][2])
     if x0 is None:
@@ -420,8 +440,7 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
         q, u = x[:6], x[6:12]
         t_ref = np.nextafter(t, -np.inf) if left else t
         lam, p, F, C, r = model.sample_terms(t, x, phase, t_ref)
-        rows.append((t, phase, q.copy(), u.copy(), lam, x[12:15].copy(), p, F,
-                     model.residual(C, r, phase), C, r))
+        rows.append((t, phase, q.copy(), u.copy(), lam, x[12:15].copy(), p, F, model.residual(C, r, phase), C, r))
 
     def breakpoints():
         k = set([b for _, a, b in sched.bounds] + list(sched.swing.t) + list(sched.drag.t))
@@ -430,7 +449,7 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
         if sched.drag_return is not None:
             k.update(sched.drag_return.t)
         m_ = model.m
-        if m_.fill_rate > 0:   # the payload reaches the rated mass: the pick-up force stops
+        if m_.fill_rate > 0:  # the payload reaches the rated mass: the pick-up force stops
             k.add((m_.rated_total_kg - m_.tare_kg) / m_.fill_rate * scale)
         if proj:
             k.update(np.arange(t0, t_end, s["projection_dt_s"] * scale)[1:])
@@ -448,21 +467,30 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
         if phase != "dig" and sched.hoist is None:
             # end of digging: the hoist rope becomes taut at its current chord and chord rate
             C, J = model._CJ(ta, x[:6], x[6:12])
-            sched.hoist = hoist_profile(model, ta / scale, float(C[2]), float(J[2] @ x[6:12]) * scale,
-                                        lh_geo0, scale)
+            sched.hoist = hoist_profile(model, ta / scale, float(C[2]), float(J[2] @ x[6:12]) * scale, lh_geo0, scale)
             continue
         if phase == "return" and sched.drag_return is None:
             C, J = model._CJ(ta, x[:6], x[6:12])
-            sched.drag_return = drag_return_profile(model, ta / scale, float(C[1]), float(J[1] @ x[6:12]) * scale,
-                                                    scale)
+            sched.drag_return = drag_return_profile(
+                model, ta / scale, float(C[1]), float(J[1] @ x[6:12]) * scale, scale
+            )
             continue
         while i_out < len(times) and times[i_out] <= ta + 1e-12:
             i_out += 1  # pragma: no branch - first sample taken below
         sel = [tt for tt in times[i_out:] if tt <= tb + 1e-12]
         if ta == t0:
             sample(t0, x, sched.phase_at(t0), False)
-        sol = solve_ivp(model.rhs, (ta, tb), x, method=method, rtol=rtol, atol=atol_v, args=(phase,),
-                        dense_output=bool(sel), first_step=min(h_last, tb - ta) if h_last else None)
+        sol = solve_ivp(
+            model.rhs,
+            (ta, tb),
+            x,
+            method=method,
+            rtol=rtol,
+            atol=atol_v,
+            args=(phase,),
+            dense_output=bool(sel),
+            first_step=min(h_last, tb - ta) if h_last else None,
+        )
         if _DEBUG:
             print(f"  [{ta:8.3f}, {tb:8.3f}] {phase:12s} nfev={sol.nfev}", flush=True)
         if len(sol.t) > 2:
@@ -481,17 +509,28 @@ def run_cycle(case: dict, progress: bool = True, scale: float = 1.0, t_end: floa
         ta = tb
     if pb is not None:
         pb.close()
-    run = Run(t=np.array([r[0] for r in rows]), phase=np.array([r[1] for r in rows], dtype=object),
-              q=np.array([r[2] for r in rows]), u=np.array([r[3] for r in rows]),
-              lam=np.array([r[4] for r in rows]), machine=model.m, schedule=sched)
+    run = Run(
+        t=np.array([r[0] for r in rows]),
+        phase=np.array([r[1] for r in rows], dtype=object),
+        q=np.array([r[2] for r in rows]),
+        u=np.array([r[3] for r in rows]),
+        lam=np.array([r[4] for r in rows]),
+        machine=model.m,
+        schedule=sched,
+    )
     names = model.f.AUX_NAMES
     aux = [model.f.aux(r[2].tolist(), r[3].tolist(), r[6].tolist()) for r in rows]
     col = lambda k: np.array([a[names.index(k)] for a in aux])
     run.data = {
         "W": np.array([r[5] for r in rows]),
-        "T": col("T")[:, 0], "V": col("V")[:, 0],
+        "T": col("T")[:, 0],
+        "V": col("V")[:, 0],
         "residual_m": np.array([r[8] for r in rows]),
-        "H1": col("H1"), "E1": col("E1"), "F1": col("F1"), "P": col("P"), "D1": col("D1"),
+        "H1": col("H1"),
+        "E1": col("E1"),
+        "F1": col("F1"),
+        "P": col("P"),
+        "D1": col("D1"),
         "m_bucket": np.array([r[6][IDX["mH"]] for r in rows]),
         "F_bucket": np.array([r[7][:2] for r in rows]),
         "F_friction": np.array([r[7][2:] for r in rows]),

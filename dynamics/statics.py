@@ -10,6 +10,7 @@ so the rope tensions ``-lam`` follow from a least-squares solve; when a free ang
 (hanging bucket) it is found from the condition that the residual force has no component
 along the free motion (the null space of ``J_A``).
 """
+
 from __future__ import annotations
 
 import math
@@ -49,10 +50,10 @@ def potential(q: np.ndarray, p: np.ndarray) -> float:
     G = geometry(q, p)
     y = {k: v[1] for k, v in G.items()}
     grav = _pv(p, "g")
-    V = _pv(p, "mG") * 0.5 * (G["B1"][1] + y["rope_end"])            # drag rope (uniform rod)
-    V += _pv(p, "mCh") * 0.5 * (y["rope_end"] + y["F1"])             # drag chain
-    V += _pv(p, "mR") * y["Fs"] + _pv(p, "mH") * y["H1"]             # rigging, bucket
-    V += _pv(p, "mE") * 0.5 * (y["D1"] + y["E1h"])                   # hoist rope
+    V = _pv(p, "mG") * 0.5 * (G["B1"][1] + y["rope_end"])  # drag rope (uniform rod)
+    V += _pv(p, "mCh") * 0.5 * (y["rope_end"] + y["F1"])  # drag chain
+    V += _pv(p, "mR") * y["Fs"] + _pv(p, "mH") * y["H1"]  # rigging, bucket
+    V += _pv(p, "mE") * 0.5 * (y["D1"] + y["E1h"])  # hoist rope
     return grav * V
 
 

@@ -4,8 +4,9 @@ Public API (see ``docs/architecture.md``)::
 
     from geometry import build_mesh, StrandMesh, Construction
 """
-from .construction import Construction, Layer, Wire, layer_clearance, neighbour_distance
+
 from .centreline import Centreline
+from .construction import Construction, Layer, Wire, layer_clearance, neighbour_distance
 
 
 def __getattr__(name: str):  # gmsh is imported only when a mesh is built
@@ -16,5 +17,14 @@ def __getattr__(name: str):  # gmsh is imported only when a mesh is built
     raise AttributeError(name)
 
 
-__all__ = ["Construction", "Layer", "Wire", "Centreline", "build_mesh", "StrandMesh", "mesh_key",
-           "layer_clearance", "neighbour_distance"]
+__all__ = [
+    "Construction",
+    "Layer",
+    "Wire",
+    "Centreline",
+    "build_mesh",
+    "StrandMesh",
+    "mesh_key",
+    "layer_clearance",
+    "neighbour_distance",
+]

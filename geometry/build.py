@@ -1,6 +1,6 @@
 """gmsh OCC model of a strand (and its sheave): one volume per wire, flat ends, physical groups.
 
-Runs inside an initialised gmsh session.  The model is built in millimetres (``UNIT = 1e3``
+Runs inside an initialised gmsh context (``gmsh.initialize``).  The model is built in millimetres (``UNIT = 1e3``
 model units per metre) because OCC's absolute tolerances (1e-7 model units) are then far
 below the micrometre-scale wire gaps; the mesh is scaled back to metres on export.
 
@@ -14,6 +14,7 @@ Recipe (measured in the project's feasibility notes, see ``docs/geometry.md``):
 * the sheave: the groove section (rectangle minus the groove circle) revolved about the sheave
   axis over the wrap plus a margin on each side.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,8 +51,8 @@ class SheaveGeometry:
     strand_radius_m: float
     groove_gap_m: float
     bore_radius_m: float
-    start_rad: float          # sector start angle psi (from +z towards +x)
-    angle_rad: float          # sector angle (wrap + 2 margins)
+    start_rad: float  # sector start angle psi (from +z towards +x)
+    angle_rad: float  # sector angle (wrap + 2 margins)
 
     @property
     def groove_centre_radius_m(self) -> float:
@@ -84,11 +85,11 @@ def sheave_geometry(pl: dict[str, Any], cons: Construction) -> SheaveGeometry:
 class Model:
     """Entity tags of the built model."""
 
-    wire_volumes: dict[int, int] = field(default_factory=dict)            # wire id -> volume tag
+    wire_volumes: dict[int, int] = field(default_factory=dict)  # wire id -> volume tag
     wire_faces: dict[int, dict[str, list[int]]] = field(default_factory=dict)  # id -> end0/end1/lateral
     cad_volumes_m3: dict[int, float] = field(default_factory=dict)
     sheave_volume: int | None = None
-    sheave_faces: dict[str, list[int]] = field(default_factory=dict)      # groove / bore
+    sheave_faces: dict[str, list[int]] = field(default_factory=dict)  # groove / bore
     sheave_cad_volume_m3: float | None = None
 
 
@@ -104,8 +105,14 @@ def _end_box(cl: Centreline, which: int, half_width_m: float, depth_m: float) ->
     s = 0.0 if which == 0 else cl.length_m
     c, t, n, b = (a[0] for a in cl.frame(np.array([s])))
     z0 = -depth_m if which == 0 else 0.0
-    box = occ.addBox(-half_width_m * UNIT, -half_width_m * UNIT, z0 * UNIT,
-                     2 * half_width_m * UNIT, 2 * half_width_m * UNIT, depth_m * UNIT)
+    box = occ.addBox(
+        -half_width_m * UNIT,
+        -half_width_m * UNIT,
+        z0 * UNIT,
+        2 * half_width_m * UNIT,
+        2 * half_width_m * UNIT,
+        depth_m * UNIT,
+    )
     occ.affineTransform([(3, box)], _frame_affine(c, t, n, b))
     return box
 
@@ -139,8 +146,13 @@ def _classify_wire_faces(vol: int, cl: Centreline, tol_m: float) -> dict[str, li
     for _, f in gmsh.model.getBoundary([(3, vol)], oriented=False, combined=False):
         # sample the face's underlying surface on a parameter grid: an end face lies in its plane
         lo, hi = gmsh.model.getParametrizationBounds(2, f)
-        uv = np.array([(lo[0] + (hi[0] - lo[0]) * a, lo[1] + (hi[1] - lo[1]) * b)
-                       for a in (0.1, 0.5, 0.9) for b in (0.1, 0.5, 0.9)])
+        uv = np.array(
+            [
+                (lo[0] + (hi[0] - lo[0]) * a, lo[1] + (hi[1] - lo[1]) * b)
+                for a in (0.1, 0.5, 0.9)
+                for b in (0.1, 0.5, 0.9)
+            ]
+        )
         P = np.array(gmsh.model.getValue(2, f, uv.ravel().tolist())).reshape(-1, 3) / UNIT
         kind = "lateral"
         for name, c, t in planes:
@@ -150,14 +162,19 @@ def _classify_wire_faces(vol: int, cl: Centreline, tol_m: float) -> dict[str, li
     return out
 
 
-def build_model(cons: Construction, cl: Centreline, sheave: SheaveGeometry | None = None,
-                pts_per_turn: int = 24, show_progress: bool = True) -> Model:
+def build_model(
+    cons: Construction,
+    cl: Centreline,
+    sheave: SheaveGeometry | None = None,
+    pts_per_turn: int = 24,
+    show_progress: bool = True,
+) -> Model:
     """Create the OCC solids in the current gmsh model (synchronised on return)."""
     occ = gmsh.model.occ
     model = Model()
     rs = cons.strand_radius_m
     max_tan = max([math.tan(L.lay_angle_rad) for L in cons.layers] + [0.0])
-    ext = max(2 * rs * max_tan, 0.5 * rs) + 0.25 * rs   # the pipe's oblique end lies inside this
+    ext = max(2 * rs * max_tan, 0.5 * rs) + 0.25 * rs  # the pipe's oblique end lies inside this
     box0 = _end_box(cl, 0, 3 * rs, 4 * ext)
     box1 = _end_box(cl, 1, 3 * rs, 4 * ext)
     wires = progress(cons.wires, desc="geometry", unit="wire") if show_progress else cons.wires
@@ -179,13 +196,14 @@ def build_model(cons: Construction, cl: Centreline, sheave: SheaveGeometry | Non
     occ.synchronize()
     for wid, v in model.wire_volumes.items():
         model.wire_faces[wid] = _classify_wire_faces(v, cl, tol_m=1e-6 * max(1.0, cl.length_m))
-        model.cad_volumes_m3[wid] = occ.getMass(3, v) / UNIT ** 3
+        model.cad_volumes_m3[wid] = occ.getMass(3, v) / UNIT**3
         faces = model.wire_faces[wid]
         if len(faces["end0"]) != 1 or len(faces["end1"]) != 1:
             raise RuntimeError(f"wire {wid}: found {len(faces['end0'])}/{len(faces['end1'])} end faces")
     if sheave is not None:
+        assert model.sheave_volume is not None  # built above with the sheave
         model.sheave_faces = _classify_sheave_faces(model.sheave_volume, sheave)
-        model.sheave_cad_volume_m3 = occ.getMass(3, model.sheave_volume) / UNIT ** 3
+        model.sheave_cad_volume_m3 = occ.getMass(3, model.sheave_volume) / UNIT**3
     return model
 
 

@@ -13,6 +13,7 @@ Wire centreline: ``p(s) = c(s) + r (cos(phi) n(s) + sin(phi) b(s))`` with
 ``phi = phase + sign 2 pi s / lay``; ``(n, b, t)`` is right-handed, so ``sign = +1`` (Z) is a
 right-hand helix.  On the bend this keeps the lay measured along the strand centreline.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,8 +25,14 @@ from scipy.optimize import minimize
 
 from .construction import Construction, Wire
 
-__all__ = ["Centreline", "wire_points", "wire_tangents", "wire_arc_length", "sampled_layer_clearances",
-           "sampled_interlayer_clearances"]
+__all__ = [
+    "Centreline",
+    "wire_points",
+    "wire_tangents",
+    "wire_arc_length",
+    "sampled_layer_clearances",
+    "sampled_interlayer_clearances",
+]
 
 
 @dataclass(frozen=True)
@@ -33,13 +40,13 @@ class Centreline:
     """Strand axis: straight (``wrap_angle_rad = 0``) or tangent + arc + tangent."""
 
     kind: str
-    length_m: float                 # total centreline length
+    length_m: float  # total centreline length
     pitch_radius_m: float = math.inf
     wrap_angle_rad: float = 0.0
     tangent_length_m: float = 0.0
 
     @classmethod
-    def from_placement(cls, pl: dict[str, Any]) -> "Centreline":
+    def from_placement(cls, pl: dict[str, Any]) -> Centreline:
         if pl["kind"] == "straight":
             return cls("straight", pl["length_m"])
         Rp = pl["sheave_pitch_diameter_m"] / 2
@@ -59,7 +66,8 @@ class Centreline:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         m = len(s)
         if self.kind == "straight":
-            c = np.zeros((m, 3)); c[:, 2] = s
+            c = np.zeros((m, 3))
+            c[:, 2] = s
             t = np.tile([0.0, 0.0, 1.0], (m, 1))
             n = np.tile([1.0, 0.0, 0.0], (m, 1))
             b = np.tile([0.0, 1.0, 0.0], (m, 1))
@@ -118,8 +126,7 @@ def wire_tangents(cl: Centreline, w: Wire, s: np.ndarray) -> np.ndarray:
     phi = _phase(w, s)
     dphi = 0.0 if w.lay_length_m is None else w.sign * 2 * math.pi / w.lay_length_m
     r = w.helix_radius_m
-    return ((1.0 - r * k * np.cos(phi))[:, None] * t
-            + r * dphi * (-np.sin(phi)[:, None] * n + np.cos(phi)[:, None] * b))
+    return (1.0 - r * k * np.cos(phi))[:, None] * t + r * dphi * (-np.sin(phi)[:, None] * n + np.cos(phi)[:, None] * b)
 
 
 def wire_arc_length(cl: Centreline, w: Wire, n: int = 20001) -> float:
@@ -181,8 +188,12 @@ def sampled_layer_clearances(cons: Construction, cl: Centreline, n_s: int | None
                 a = np.clip(x, 0.0, Ltot)
                 return float(np.linalg.norm(wire_points(cl, w, a[:1]) - wire_points(cl, v, a[1:])))
 
-            res = minimize(dist, np.array([s0, s1]), method="Nelder-Mead",
-                           options={"xatol": 1e-10, "fatol": 1e-13, "maxiter": 4000})
+            res = minimize(
+                dist,
+                np.array([s0, s1]),
+                method="Nelder-Mead",
+                options={"xatol": 1e-10, "fatol": 1e-13, "maxiter": 4000},
+            )
             if res.fun < best_d:
                 best_d, best_s = float(res.fun), float(np.clip(res.x[0], 0, Ltot))
         out.append({"layer": L.number, "clearance_m": best_d - L.wire_diameter_m, "s_m": best_s})
@@ -216,11 +227,17 @@ def sampled_interlayer_clearances(cons: Construction, cl: Centreline) -> list[di
         best.sort(key=lambda b: b[0])
         dmin, s_at = math.inf, 0.0
         for d0, w, v, s0, s1 in best[:8]:
+
             def dist(x: np.ndarray, w=w, v=v) -> float:
                 a = np.clip(x, 0.0, cl.length_m)
                 return float(np.linalg.norm(wire_points(cl, w, a[:1]) - wire_points(cl, v, a[1:])))
-            res = minimize(dist, np.array([s0, s1]), method="Nelder-Mead",
-                           options={"xatol": 1e-11, "fatol": 1e-14, "maxiter": 4000})
+
+            res = minimize(
+                dist,
+                np.array([s0, s1]),
+                method="Nelder-Mead",
+                options={"xatol": 1e-11, "fatol": 1e-14, "maxiter": 4000},
+            )
             d = min(res.fun, d0)
             if d < dmin:
                 dmin, s_at = d, float(np.clip(res.x[0], 0, cl.length_m))

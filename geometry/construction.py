@@ -17,6 +17,7 @@ Conventions
   surface gap is ``sqrt(min_u f) - 2 R`` (tubes of radius ``R`` smaller than the helix's radius
   of curvature).
 """
+
 from __future__ import annotations
 
 import math
@@ -29,8 +30,14 @@ from scipy.optimize import brentq, minimize_scalar
 from ropefem.schema import CaseError
 
 __all__ = [
-    "Layer", "Wire", "Construction", "neighbour_distance", "layer_clearance", "costello_touch_radius",
-    "lay_angle", "wire_length_ratio",
+    "Layer",
+    "Wire",
+    "Construction",
+    "neighbour_distance",
+    "layer_clearance",
+    "costello_touch_radius",
+    "lay_angle",
+    "wire_length_ratio",
 ]
 
 SIGN = {"Z": 1, "S": -1}
@@ -92,7 +99,7 @@ def costello_touch_radius(wire_radius_m: float, lay_length_m: float, n_wires: in
     r = R / math.sin(math.pi / n)
     for _ in range(200):
         ca = math.cos(lay_angle(r, lay_length_m))
-        r_new = R * math.sqrt(1 + math.tan(math.pi / 2 - math.pi / n) ** 2 / ca ** 2)
+        r_new = R * math.sqrt(1 + math.tan(math.pi / 2 - math.pi / n) ** 2 / ca**2)
         if abs(r_new - r) < 1e-15:
             break
         r = r_new
@@ -174,7 +181,7 @@ class Wire:
         axis (the horizontal section area is constant by screw symmetry, Cavalieri's principle).
         """
         ratio = 1.0 if self.lay_length_m is None else wire_length_ratio(self.helix_radius_m, self.lay_length_m)
-        return math.pi * self.radius_m ** 2 * strand_length_m * ratio
+        return math.pi * self.radius_m**2 * strand_length_m * ratio
 
 
 @dataclass(frozen=True)
@@ -191,20 +198,40 @@ class Construction:
         wires = [Wire(0, 0, 0, self.core_diameter_m, 0.0, None, None, 0.0)]
         for L in self.layers:
             for i in range(L.n_wires):
-                wires.append(Wire(len(wires), L.number, i, L.wire_diameter_m, L.helix_radius_m, L.lay_length_m,
-                                  L.direction, L.phase_rad + 2 * math.pi * i / L.n_wires))
+                wires.append(
+                    Wire(
+                        len(wires),
+                        L.number,
+                        i,
+                        L.wire_diameter_m,
+                        L.helix_radius_m,
+                        L.lay_length_m,
+                        L.direction,
+                        L.phase_rad + 2 * math.pi * i / L.n_wires,
+                    )
+                )
         object.__setattr__(self, "wires", tuple(wires))
 
     @classmethod
-    def from_strand(cls, strand: dict[str, Any], check: bool = True) -> "Construction":
+    def from_strand(cls, strand: dict[str, Any], check: bool = True) -> Construction:
         """Build from a validated ``[strand]`` table; ``check`` rejects overlapping layers."""
         layers: list[Layer] = []
         r_prev, R_prev = 0.0, strand["core_diameter_m"] / 2
         for i, t in enumerate(strand["layers"]):
             R = t["wire_diameter_m"] / 2
             r = r_prev + R_prev + R + t["radial_gap_m"]
-            layers.append(Layer(i + 1, t["n_wires"], t["wire_diameter_m"], t["lay_length_m"], t["direction"],
-                                t["radial_gap_m"], t["phase_rad"], r))
+            layers.append(
+                Layer(
+                    i + 1,
+                    t["n_wires"],
+                    t["wire_diameter_m"],
+                    t["lay_length_m"],
+                    t["direction"],
+                    t["radial_gap_m"],
+                    t["phase_rad"],
+                    r,
+                )
+            )
             r_prev, R_prev = r, R
         c = cls(strand["core_diameter_m"], tuple(layers), strand.get("construction", ""), strand.get("source", ""))
         if check:
@@ -239,21 +266,29 @@ class Construction:
             advice = []
             r_fit = _fit_radius(L)
             if r_fit is not None:
-                advice.append(f"helix radius >= {r_fit * 1e3:.4f} mm (radial_gap_m >= "
-                              f"{L.radial_gap_m + r_fit - L.helix_radius_m:.4g})")
+                advice.append(
+                    f"helix radius >= {r_fit * 1e3:.4f} mm (radial_gap_m >= "
+                    f"{L.radial_gap_m + r_fit - L.helix_radius_m:.4g})"
+                )
             lay_fit = _fit_lay(L)
             if lay_fit is not None:
                 advice.append(f"lay_length_m >= {lay_fit:.5g}")
             if not advice:
                 advice.append("fewer or thinner wires")
-            raise CaseError(L.path, f"{L.n_wires} x {L.wire_diameter_m * 1e3:g} mm at lay {L.lay_length_m:g} m",
-                            " or ".join(advice), f"neighbouring wires overlap by {-gap * 1e3:.4f} mm:")
+            raise CaseError(
+                L.path,
+                f"{L.n_wires} x {L.wire_diameter_m * 1e3:g} mm at lay {L.lay_length_m:g} m",
+                " or ".join(advice),
+                f"neighbouring wires overlap by {-gap * 1e3:.4f} mm:",
+            )
 
 
 def _fit_radius(L: Layer) -> float | None:
     """Smallest helix radius (m) at which the layer's wires clear (lay length fixed), or None."""
+
     def g(r: float) -> float:
         return layer_clearance(r, L.lay_length_m, L.n_wires, L.wire_diameter_m)
+
     lo, hi = L.helix_radius_m, L.helix_radius_m
     for _ in range(60):
         hi *= 1.5
@@ -264,8 +299,10 @@ def _fit_radius(L: Layer) -> float | None:
 
 def _fit_lay(L: Layer) -> float | None:
     """Smallest lay length (m) at which the layer's wires clear (helix radius fixed), or None."""
+
     def g(p: float) -> float:
         return layer_clearance(L.helix_radius_m, p, L.n_wires, L.wire_diameter_m)
+
     if g(1e6 * L.lay_length_m) <= 0:  # even parallel wires overlap: 2 r sin(pi / n) < d
         return None
     lo, hi = L.lay_length_m, L.lay_length_m

@@ -13,6 +13,7 @@ mid-node should sit on:
 * groove: the circle of radius ``groove_radius`` about the groove centre circle;
 * bore: the cylinder of the bore radius about the sheave axis ``y``.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,8 +70,9 @@ def _edges(tri: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0)
 
 
-def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
-                 tris: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def curved_edges(
+    cons: Construction, cl: Centreline, sg: Any, X: np.ndarray, tris: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
     """Curved mid-edge points for the boundary edges of every body.
 
     ``X``: node coordinates (m); ``tris``: physical surface name -> triangles (node indices).
@@ -96,7 +98,10 @@ def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
                 x = project_to_wire(cl, w, x)
             proj[on] = x - ((x - c) @ t)[:, None] * t
         body.append(np.full(len(lat), w.id, dtype=np.int32))
-        A.append(X[lat[:, 0]]); B.append(X[lat[:, 1]]); M.append(proj); IJ.append(lat)
+        A.append(X[lat[:, 0]])
+        B.append(X[lat[:, 1]])
+        M.append(proj)
+        IJ.append(lat)
     if sg is not None:
         bid = cons.n_wires
         g = _edges(tris["sheave_groove"])
@@ -112,9 +117,18 @@ def curved_edges(cons: Construction, cl: Centreline, sg: Any, X: np.ndarray,
         projb = np.column_stack([midb[:, 0] * f, midb[:, 1], midb[:, 2] * f])
         for e, p in ((g, proj), (bo, projb)):
             body.append(np.full(len(e), bid, dtype=np.int32))
-            A.append(X[e[:, 0]]); B.append(X[e[:, 1]]); M.append(p); IJ.append(e)
-    return {"names": np.array(names), "body": np.concatenate(body), "a": np.vstack(A), "b": np.vstack(B),
-            "mid": np.vstack(M), "_edges": np.vstack(IJ)}
+            A.append(X[e[:, 0]])
+            B.append(X[e[:, 1]])
+            M.append(p)
+            IJ.append(e)
+    return {
+        "names": np.array(names),
+        "body": np.concatenate(body),
+        "a": np.vstack(A),
+        "b": np.vstack(B),
+        "mid": np.vstack(M),
+        "_edges": np.vstack(IJ),
+    }
 
 
 #: vertex pairs of the six P2 edge nodes (barycentric numbering)

@@ -4,6 +4,7 @@
 under ``<cache root>/meshes/<hash>/`` by a content hash of the ``[strand]``, ``[placement]`` and
 ``[mesh]`` tables, so asking again for the same geometry and settings reuses it.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,7 +32,6 @@ __all__ = ["StrandMesh", "build_mesh", "mesh_key", "GEOMETRY_VERSION", "ALGORITH
 
 #: ``[mesh].algorithm`` -> gmsh ``Mesh.Algorithm3D``
 ALGORITHMS = {"hxt": 10, "delaunay": 1}
-
 
 
 @dataclass
@@ -102,7 +102,7 @@ def build_mesh(case: dict[str, Any], cache_dir: Path | None = None, progress: bo
     if problem != "missing" and progress:
         status(f"mesh: cached mesh {final.name} not used ({problem}); meshing again")
     with file_lock(root / "locks" / f"geometry-{key}.lock"):
-        if check_entry(final, _FILES) is None:   # another process built it while we waited
+        if check_entry(final, _FILES) is None:  # another process built it while we waited
             return StrandMesh(final / "mesh.msh", json.loads((final / "mesh.json").read_text()))
         with staged(final) as tmp:
             _mesh_into(case, tmp, key, progress)
@@ -117,8 +117,12 @@ _FILES = ("mesh.json", "mesh.msh", "mesh.vtu", "mesh_p2.npz")
 
 def _sizes(cons: Construction, mesh: dict[str, Any]) -> dict[str, float]:
     h = cons.min_wire_diameter_m / mesh["elements_per_diameter"]
-    return {"wire_m": h, "contact_m": h * mesh["contact_refinement"],
-            "groove_m": h * mesh["sheave_groove_size_factor"], "sheave_m": h * mesh["sheave_size_factor"]}
+    return {
+        "wire_m": h,
+        "contact_m": h * mesh["contact_refinement"],
+        "groove_m": h * mesh["sheave_groove_size_factor"],
+        "sheave_m": h * mesh["sheave_size_factor"],
+    }
 
 
 def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[str, Any]:
@@ -129,7 +133,9 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
 
-    def lap(name: str, t0: list[float] = [t_start]) -> None:
+    t0 = [t_start]  # the previous lap's end
+
+    def lap(name: str) -> None:
         now = time.perf_counter()
         phases[name] = round(now - t0[0], 2)
         t0[0] = now
@@ -144,7 +150,7 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     gmsh.initialize(interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)   # HXT with threads is not deterministic
+        gmsh.option.setNumber("General.NumThreads", 1)  # HXT with threads is not deterministic
         gmsh.model.add(key)
         model = build_model(cons, cl, sg, pts_per_turn=ms["points_per_turn"], show_progress=show)
         _set_sizes(model, cons, cl, sg, sizes, ms)
@@ -158,8 +164,9 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
             status("mesh: generating tetrahedra")
         gmsh.model.mesh.generate(3)
         lap("tetrahedra")
-        if getattr(model, "helper_points", None):  # size-field helpers: drop them and their nodes
-            gmsh.model.removeEntities([(0, t) for t in model.helper_points])
+        helpers = getattr(model, "helper_points", None)
+        if helpers:  # size-field helpers: drop them and their nodes
+            gmsh.model.removeEntities([(0, t) for t in helpers])
         data = _extract(model, cons)
         gmsh.option.setNumber("Mesh.ScalingFactor", 1.0 / UNIT)
         with atomic_path(out / "mesh.msh") as tmp:
@@ -172,7 +179,8 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     curved = curved_edges(cons, cl, sg, data["X"], data["tris"])
     with atomic_path(out / "mesh_p2.npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **{k: v for k, v in curved.items() if not k.startswith("_")})
+            arrays: dict[str, Any] = {k: v for k, v in curved.items() if not k.startswith("_")}
+            np.savez_compressed(fh, **arrays)
     n_file = _msh_node_count(out / "mesh.msh")
     if n_file != data["n_nodes"]:  # gmsh saves only the physical groups' nodes (Mesh.SaveAll = 0)
         raise RuntimeError(f"mesh.msh holds {n_file} nodes, the tetrahedra use {data['n_nodes']}")
@@ -191,8 +199,10 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     info["time_phases_s"] = phases
     write_json(out / "mesh.json", info)
     if show:
-        status(f"mesh: {info['n_elements']} tets, {info['n_nodes']} nodes, min SICN {info['quality']['min_sicn']:.3f}"
-               f", {info['time_s']:.1f} s")
+        status(
+            f"mesh: {info['n_elements']} tets, {info['n_nodes']} nodes, min SICN {info['quality']['min_sicn']:.3f}"
+            f", {info['time_s']:.1f} s"
+        )
     return info
 
 
@@ -257,8 +267,16 @@ def _contact_field(model, cons, cl, sg, sizes) -> int:
     for w in cons.wires:
         if w.layer == 0:
             continue
-        inner = type(w)(w.id, w.layer, w.index, w.diameter_m, w.helix_radius_m - w.radius_m,
-                        w.lay_length_m, w.direction, w.phase_rad)
+        inner = type(w)(
+            w.id,
+            w.layer,
+            w.index,
+            w.diameter_m,
+            w.helix_radius_m - w.radius_m,
+            w.lay_length_m,
+            w.direction,
+            w.phase_rad,
+        )
         n = int(math.ceil(L / (sizes["contact_m"] / 2))) + 1
         pts.append(wire_points(cl, inner, np.linspace(0, L, n)))
     if sg is not None:
@@ -343,9 +361,18 @@ def _extract(model, cons: Construction) -> dict[str, Any]:
     used_tri = np.zeros(len(X), bool)
     for tri in tris.values():
         used_tri[tri.ravel()] = True
-    return {"X": X, "T": T, "wire_id": np.concatenate(wire_id), "layer_id": np.concatenate(layer_id),
-            "volumes": vols, "sicn": q, "n_nodes": int(used.sum()), "n_all_nodes": len(X), "tris": tris,
-            "orphan_surface_nodes": int((used_tri & ~used).sum())}
+    return {
+        "X": X,
+        "T": T,
+        "wire_id": np.concatenate(wire_id),
+        "layer_id": np.concatenate(layer_id),
+        "volumes": vols,
+        "sicn": q,
+        "n_nodes": int(used.sum()),
+        "n_all_nodes": len(X),
+        "tris": tris,
+        "orphan_surface_nodes": int((used_tri & ~used).sum()),
+    }
 
 
 def quadratic_mesh(m, p2_path: Path):
@@ -392,12 +419,12 @@ def _msh_node_count(path: Path) -> int:
                 return -1
             head += more
         i = head.index(b"$Nodes\n") + len(b"$Nodes\n")
-        fmt = head[head.index(b"$MeshFormat\n") + 12:].split(b"\n", 1)[0].split()
+        fmt = head[head.index(b"$MeshFormat\n") + 12 :].split(b"\n", 1)[0].split()
         size_t = int(fmt[2])
         if len(head) < i + 4 * size_t:
             head += fh.read(4 * size_t)
     code = {4: "I", 8: "Q"}[size_t]
-    return int(struct.unpack(f"<4{code}", head[i:i + 4 * size_t])[1])
+    return int(struct.unpack(f"<4{code}", head[i : i + 4 * size_t])[1])
 
 
 def _write_vtu(path: Path, data: dict[str, Any]) -> None:
@@ -407,53 +434,82 @@ def _write_vtu(path: Path, data: dict[str, Any]) -> None:
     used = np.unique(T.ravel())
     new = np.full(len(data["X"]), -1, dtype=np.int64)
     new[used] = np.arange(len(used))
-    mesh = meshio.Mesh(data["X"][used], [("tetra", new[T])],
-                       cell_data={"wire_id": [data["wire_id"]], "layer_id": [data["layer_id"]]})
+    mesh = meshio.Mesh(
+        data["X"][used], [("tetra", new[T])], cell_data={"wire_id": [data["wire_id"]], "layer_id": [data["layer_id"]]}
+    )
     with atomic_path(path) as tmp:
         meshio.write(tmp, mesh, file_format="vtu")
 
 
 def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
-    """The content of mesh.json (issue 2 keys plus docs/architecture.md extras)."""
+    """The content of mesh.json (the keys docs/geometry.md lists, plus docs/architecture.md extras)."""
     sampled = {c["layer"]: c for c in sampled_layer_clearances(cons, cl)}
     radial = {c["layer"]: c for c in sampled_interlayer_clearances(cons, cl)}
     wires = []
     for w in cons.wires:
         arc = wire_arc_length(cl, w)
-        analytic = math.pi * w.radius_m ** 2 * arc
+        analytic = math.pi * w.radius_m**2 * arc
         vol = data["volumes"][w.id]
         n_el = int((data["wire_id"] == w.id).sum())
-        wires.append({
-            "id": w.id, "name": w.name, "layer": w.layer, "index": w.index,
-            "direction": w.direction, "diameter_m": w.diameter_m, "lay_length_m": w.lay_length_m,
-            "lay_angle_rad": w.lay_angle_rad, "helix_radius_m": w.helix_radius_m, "phase_rad": w.phase_rad,
-            "length_m": arc, "volume_m3": vol, "analytic_volume_m3": analytic,
-            "cad_volume_m3": model.cad_volumes_m3[w.id],
-            "volume_rel_error": vol / analytic - 1.0,
-            "volume_p2_m3": data["p2"]["volumes"][w.name],
-            "volume_p2_rel_error": data["p2"]["volumes"][w.name] / analytic - 1.0,
-            "cad_volume_rel_error": model.cad_volumes_m3[w.id] / analytic - 1.0,
-            "n_elements": n_el,
-        })
+        wires.append(
+            {
+                "id": w.id,
+                "name": w.name,
+                "layer": w.layer,
+                "index": w.index,
+                "direction": w.direction,
+                "diameter_m": w.diameter_m,
+                "lay_length_m": w.lay_length_m,
+                "lay_angle_rad": w.lay_angle_rad,
+                "helix_radius_m": w.helix_radius_m,
+                "phase_rad": w.phase_rad,
+                "length_m": arc,
+                "volume_m3": vol,
+                "analytic_volume_m3": analytic,
+                "cad_volume_m3": model.cad_volumes_m3[w.id],
+                "volume_rel_error": vol / analytic - 1.0,
+                "volume_p2_m3": data["p2"]["volumes"][w.name],
+                "volume_p2_rel_error": data["p2"]["volumes"][w.name] / analytic - 1.0,
+                "cad_volume_rel_error": model.cad_volumes_m3[w.id] / analytic - 1.0,
+                "n_elements": n_el,
+            }
+        )
     layers = []
     for L in cons.layers:
-        layers.append({"layer": L.number, "n_wires": L.n_wires, "wire_diameter_m": L.wire_diameter_m,
-                       "lay_length_m": L.lay_length_m, "direction": L.direction,
-                       "helix_radius_m": L.helix_radius_m, "lay_angle_rad": L.lay_angle_rad,
-                       "clearance_straight_m": L.clearance_m if L.n_wires > 1 else None,
-                       "clearance_m": sampled[L.number]["clearance_m"] if L.number in sampled else None,
-                       "interlayer_clearance_m": radial[L.number]["clearance_m"]})
+        layers.append(
+            {
+                "layer": L.number,
+                "n_wires": L.n_wires,
+                "wire_diameter_m": L.wire_diameter_m,
+                "lay_length_m": L.lay_length_m,
+                "direction": L.direction,
+                "helix_radius_m": L.helix_radius_m,
+                "lay_angle_rad": L.lay_angle_rad,
+                "clearance_straight_m": L.clearance_m if L.n_wires > 1 else None,
+                "clearance_m": sampled[L.number]["clearance_m"] if L.number in sampled else None,
+                "interlayer_clearance_m": radial[L.number]["clearance_m"],
+            }
+        )
     gaps = [x["clearance_m"] for x in layers if x["clearance_m"] is not None]
     placement = dict(case["placement"])
     if sg is not None:
-        placement.update({
-            "groove_radius_m": sg.groove_radius_m, "sheave_bore_diameter_m": 2 * sg.bore_radius_m,
-            "pitch_radius_m": sg.pitch_radius_m, "sheave_center_m": [0.0, 0.0, 0.0], "sheave_axis": [0.0, 1.0, 0.0],
-            "groove_centre_radius_m": sg.groove_centre_radius_m, "groove_bottom_radius_m": sg.groove_bottom_radius_m,
-            "rim_radius_m": sg.rim_radius_m, "rim_width_m": sg.width_m,
-            "sector_start_rad": sg.start_rad, "sector_angle_rad": sg.angle_rad,
-            "arc_start_m": cl.arc_start_m, "arc_end_m": cl.arc_end_m,
-        })
+        placement.update(
+            {
+                "groove_radius_m": sg.groove_radius_m,
+                "sheave_bore_diameter_m": 2 * sg.bore_radius_m,
+                "pitch_radius_m": sg.pitch_radius_m,
+                "sheave_center_m": [0.0, 0.0, 0.0],
+                "sheave_axis": [0.0, 1.0, 0.0],
+                "groove_centre_radius_m": sg.groove_centre_radius_m,
+                "groove_bottom_radius_m": sg.groove_bottom_radius_m,
+                "rim_radius_m": sg.rim_radius_m,
+                "rim_width_m": sg.width_m,
+                "sector_start_rad": sg.start_rad,
+                "sector_angle_rad": sg.angle_rad,
+                "arc_start_m": cl.arc_start_m,
+                "arc_end_m": cl.arc_end_m,
+            }
+        )
     info: dict[str, Any] = {
         "hash": key,
         "case": case.get("name", ""),
@@ -474,17 +530,29 @@ def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
         "element_size_m": sizes,
         "n_nodes": data["n_nodes"],
         "n_elements": int(len(data["T"])),
-        "quality": {"measure": "minSICN", "min_sicn": float(data["sicn"].min()),
-                    "mean_sicn": float(data["sicn"].mean())},
+        "quality": {
+            "measure": "minSICN",
+            "min_sicn": float(data["sicn"].min()),
+            "mean_sicn": float(data["sicn"].mean()),
+        },
         "max_volume_rel_error": max(abs(w["volume_rel_error"]) for w in wires),
         "max_cad_volume_rel_error": max(abs(w["cad_volume_rel_error"]) for w in wires),
         "quadratic_geometry": {
-            "file": "mesh_p2.npz", "max_volume_rel_error": max(abs(w["volume_p2_rel_error"]) for w in wires),
-            "min_jacobian_ratio": data["p2"]["min_jacobian_ratio"], "n_inverted": data["p2"]["n_inverted"]},
+            "file": "mesh_p2.npz",
+            "max_volume_rel_error": max(abs(w["volume_p2_rel_error"]) for w in wires),
+            "min_jacobian_ratio": data["p2"]["min_jacobian_ratio"],
+            "n_inverted": data["p2"]["n_inverted"],
+        },
     }
     if sg is not None:
         n_sh = int((data["wire_id"] == cons.n_wires).sum())
-        info["sheave"] = {"id": cons.n_wires, "name": "sheave", "layer": -1, "n_elements": n_sh,
-                          "volume_m3": data["volumes"][cons.n_wires], "cad_volume_m3": model.sheave_cad_volume_m3,
-                          "volume_p2_m3": data["p2"]["volumes"]["sheave"]}
+        info["sheave"] = {
+            "id": cons.n_wires,
+            "name": "sheave",
+            "layer": -1,
+            "n_elements": n_sh,
+            "volume_m3": data["volumes"][cons.n_wires],
+            "cad_volume_m3": model.sheave_cad_volume_m3,
+            "volume_p2_m3": data["p2"]["volumes"]["sheave"],
+        }
     return info

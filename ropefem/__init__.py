@@ -4,4 +4,5 @@ Stages (each usable alone): ``dynamics`` (rope-load history), ``geometry`` (stra
 ``ropefem.fem`` (contact elasticity), ``ropefem.fatigue`` (SIF, S-N, life).  Units are SI
 throughout (m, N, Pa, s, rad).  Importing this package is cheap; heavy modules load on use.
 """
+
 __version__ = "0.1.0"

@@ -28,6 +28,7 @@ malloc arena, huge pages); each case's CPU accounting goes to the manifest.
 
 ``OUT`` (and the cache) must be on a filesystem every worker sees: the workers write there.
 """
+
 from __future__ import annotations
 
 import copy
@@ -43,29 +44,45 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from .case import read_toml, strand_case_spec
-from .io import atomic_path, write_json, write_text
 from .folders import BATCH_LOCK, claim_batch_folder, fault_point, recover_leftovers, refuse_special
+from .io import atomic_path, write_json, write_text
 from .schema import Bool, CaseError, Int, Name, Section, Str, Table, validate
 
-__all__ = ["Batch", "BATCH_SPEC", "load_batch", "set_key", "execute_case", "run_batch", "case_status",
-           "write_summary", "read_manifest", "worker_environ", "dask_setup"]
+__all__ = [
+    "Batch",
+    "BATCH_SPEC",
+    "load_batch",
+    "set_key",
+    "execute_case",
+    "run_batch",
+    "case_status",
+    "write_summary",
+    "read_manifest",
+    "worker_environ",
+    "dask_setup",
+]
 
-BATCH_SPEC = Section({
-    "name": Name(doc="batch name, used for the default output folder results/batch-<name>"),
-    "description": Str(default="", doc="free text"),
-    "base_case": Str(doc="strand case file the sweeps modify, relative to the batch file"),
-    "stages": Str(default="full", choices=("full", "solve"),
-                  doc="full pipeline, or mesh + one solve at load.axial_force_N"),
-    "render": Bool(default=False, doc="write the PNG renders of every case"),
-    "retries": Int(default=2, ge=0, le=10, doc="extra attempts for a case that raises or crashes its worker"),
-    "sweep": Section({}, doc="dotted case key -> list of values (cartesian product)"),
-}, doc="batch file")
+BATCH_SPEC = Section(
+    {
+        "name": Name(doc="batch name, used for the default output folder results/batch-<name>"),
+        "description": Str(default="", doc="free text"),
+        "base_case": Str(doc="strand case file the sweeps modify, relative to the batch file"),
+        "stages": Str(
+            default="full", choices=("full", "solve"), doc="full pipeline, or mesh + one solve at load.axial_force_N"
+        ),
+        "render": Bool(default=False, doc="write the PNG renders of every case"),
+        "retries": Int(default=2, ge=0, le=10, doc="extra attempts for a case that raises or crashes its worker"),
+        "sweep": Section({}, doc="dotted case key -> list of values (cartesian product)"),
+    },
+    doc="batch file",
+)
 
 #: the largest sweep accepted (cases after expansion); a larger one is refused before any work
 MAX_CASES = 10_000
@@ -81,8 +98,8 @@ class Batch:
     render: bool
     retries: int
     sweep: dict[str, list[Any]]
-    cases: list[dict[str, Any]] = field(default_factory=list)     # validated case dicts
-    params: list[dict[str, Any]] = field(default_factory=list)    # the swept values of each
+    cases: list[dict[str, Any]] = field(default_factory=list)  # validated case dicts
+    params: list[dict[str, Any]] = field(default_factory=list)  # the swept values of each
     ids: list[str] = field(default_factory=list)
 
 
@@ -91,8 +108,12 @@ def _parse_key(key: str, where: str = "sweep.") -> list[tuple[str, int | None]]:
     for token in key.split("."):
         m = _KEY_RE.match(token)
         if not m:
-            raise CaseError(f"{where}{key}", key, "a dotted case key such as 'load.axial_force_N' "
-                            "or 'strand.layers[0].lay_length_m'", "malformed key")
+            raise CaseError(
+                f"{where}{key}",
+                key,
+                "a dotted case key such as 'load.axial_force_N' or 'strand.layers[0].lay_length_m'",
+                "malformed key",
+            )
         parts.append((m.group(1), int(m.group(2)) if m.group(2) is not None else None))
     return parts
 
@@ -172,10 +193,18 @@ def load_batch(path: str | Path) -> Batch:
         sweep[key] = _check_values(key, values)
     n = math.prod(len(v) for v in sweep.values()) if sweep else 1
     if n > MAX_CASES:
-        raise CaseError("sweep", f"{n} cases", f"at most {MAX_CASES} cases per batch (split the sweep)",
-                        "sweep too large:")
-    batch = Batch(name=head["name"], path=path.resolve(), base_case=base.resolve(), stages=head["stages"],
-                  render=head["render"], retries=head["retries"], sweep=sweep)
+        raise CaseError(
+            "sweep", f"{n} cases", f"at most {MAX_CASES} cases per batch (split the sweep)", "sweep too large:"
+        )
+    batch = Batch(
+        name=head["name"],
+        path=path.resolve(),
+        base_case=base.resolve(),
+        stages=head["stages"],
+        render=head["render"],
+        retries=head["retries"],
+        sweep=sweep,
+    )
     keys = list(sweep)
     sources: dict[tuple, dict[str, Any] | None] = {}
     for i, combo in enumerate(itertools.product(*(sweep[k] for k in keys))):
@@ -194,8 +223,12 @@ def load_batch(path: str | Path) -> Batch:
                 source = sources[ref]
         except CaseError as exc:
             where = f"sweep case {i}" if params else "base case"
-            raise CaseError(f"{exc.path} ({where}: {_params_text(params)})" if params else exc.path,
-                            exc.value, exc.allowed, exc.problem) from None
+            raise CaseError(
+                f"{exc.path} ({where}: {_params_text(params)})" if params else exc.path,
+                exc.value,
+                exc.allowed,
+                exc.problem,
+            ) from None
         batch.cases.append(case)
         batch.params.append(params)
         batch.ids.append(case_key(case, source, batch.stages))
@@ -234,6 +267,7 @@ def _params_text(params: dict[str, Any]) -> str:
 
 
 # ----------------------------------------------------------------------------- the task
+
 
 def _manifest_append(path: Path, record: dict[str, Any]) -> None:
     """One JSON line, appended with a single write under an exclusive lock."""
@@ -281,22 +315,43 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     if (final / "results.json").is_file():
         try:
             return json.loads(accounting.read_text())
-        except (OSError, ValueError):   # killed between publishing the case and writing its accounting
+        except (OSError, ValueError):  # killed between publishing the case and writing its accounting
             return _recovered_accounting(out_root, task["id"], final, accounting)
-    _manifest_append(out_root / "manifest.jsonl", {"event": "start", "id": task["id"], "pid": os.getpid(),
-                                                   "host": socket.gethostname(), "t": time.time()})
+    _manifest_append(
+        out_root / "manifest.jsonl",
+        {"event": "start", "id": task["id"], "pid": os.getpid(), "host": socket.gethostname(), "t": time.time()},
+    )
     t0, r0 = time.perf_counter(), _usage()
     with _quiet():
-        res = run_case(task["case"], final, stages=task["stages"], cache_dir=task["cache_dir"],
-                       render=task["render"], report=True, progress=False)
+        res = run_case(
+            task["case"],
+            final,
+            stages=task["stages"],
+            cache_dir=task["cache_dir"],
+            render=task["render"],
+            report=True,
+            progress=False,
+        )
     fault_point("batch:after-publish")
     use = {k: round(v - r0[k], 3) for k, v in _usage().items()}
     # a small dict: the results are on disk, only the accounting travels back to the client
-    stage_s = {k: round(v, 3) for k, v in res.timings.items()
-               if k.endswith("_s") and isinstance(v, (int, float)) and not isinstance(v, bool)}
-    rec = {"id": task["id"], "skipped": False, "time_s": time.perf_counter() - t0, "cpu_s": use["cpu_s"],
-           "usage": use, "stage_s": stage_s, "pid": os.getpid(), "host": socket.gethostname(),
-           "t_start": task_t0, "t_end": time.time()}
+    stage_s = {
+        k: round(v, 3)
+        for k, v in res.timings.items()
+        if k.endswith("_s") and isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
+    rec = {
+        "id": task["id"],
+        "skipped": False,
+        "time_s": time.perf_counter() - t0,
+        "cpu_s": use["cpu_s"],
+        "usage": use,
+        "stage_s": stage_s,
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "t_start": task_t0,
+        "t_end": time.time(),
+    }
     write_json(accounting, rec)
     return rec
 
@@ -305,14 +360,22 @@ def _recovered_accounting(out_root: Path, cid: str, final: Path, accounting: Pat
     """The accounting of a case whose producing run died right after publishing it: its last
     ``start`` line (pid, host, start time), its ``timings.json`` (wall time) and the time its
     results were published; CPU figures are lost.  Stored, so a later re-run reports the same."""
-    start = next((r for r in reversed(read_manifest(out_root)) if r.get("event") == "start" and r.get("id") == cid),
-                 {})
+    start = next((r for r in reversed(read_manifest(out_root)) if r.get("event") == "start" and r.get("id") == cid), {})
     try:
         wall = json.loads((final / "timings.json").read_text()).get("total_s")
     except (OSError, ValueError):
         wall = None
-    rec = {"id": cid, "skipped": False, "recovered": True, "time_s": wall, "cpu_s": None, "pid": start.get("pid"),
-           "host": start.get("host"), "t_start": start.get("t"), "t_end": (final / "results.json").stat().st_mtime}
+    rec = {
+        "id": cid,
+        "skipped": False,
+        "recovered": True,
+        "time_s": wall,
+        "cpu_s": None,
+        "pid": start.get("pid"),
+        "host": start.get("host"),
+        "t_start": start.get("t"),
+        "t_end": (final / "results.json").stat().st_mtime,
+    }
     write_json(accounting, rec)
     return rec
 
@@ -322,12 +385,18 @@ def _usage() -> dict[str, float]:
     import resource
 
     ru = resource.getrusage(resource.RUSAGE_SELF)
-    return {"cpu_s": ru.ru_utime + ru.ru_stime, "user_s": ru.ru_utime, "sys_s": ru.ru_stime,
-            "minor_faults": float(ru.ru_minflt), "invol_switches": float(ru.ru_nivcsw),
-            "vol_switches": float(ru.ru_nvcsw)}
+    return {
+        "cpu_s": ru.ru_utime + ru.ru_stime,
+        "user_s": ru.ru_utime,
+        "sys_s": ru.ru_stime,
+        "minor_faults": float(ru.ru_minflt),
+        "invol_switches": float(ru.ru_nivcsw),
+        "vol_switches": float(ru.ru_nvcsw),
+    }
 
 
 # ----------------------------------------------------------------------------- status, summary
+
 
 def read_manifest(out_root: Path) -> list[dict[str, Any]]:
     path = Path(out_root) / "manifest.jsonl"
@@ -367,18 +436,22 @@ def _row(batch: Batch, i: int, status: str, out_root: Path) -> dict[str, Any]:
     cid, case = batch.ids[i], batch.cases[i]
     row: dict[str, Any] = {"id": cid, "status": status, **batch.params[i]}
     pl = case["placement"]
-    row["D_over_d"] = (pl["sheave_pitch_diameter_m"] / _strand_diameter_m(case)
-                       if pl["kind"] == "sheave" else None)
+    row["D_over_d"] = pl["sheave_pitch_diameter_m"] / _strand_diameter_m(case) if pl["kind"] == "sheave" else None
     res_path = out_root / "cases" / cid / "results.json"
     if status == "done" and res_path.is_file():
         res = json.loads(res_path.read_text())
         levels = res.get("levels") or []
         top = max(levels, key=lambda lv: lv["axial_force_N"] or 0.0) if levels else {}
-        row.update({"axial_force_N": top.get("axial_force_N"), "max_von_mises_Pa": top.get("max_von_mises_Pa"),
-                    "max_principal_Pa": top.get("max_principal_Pa"),
-                    "converged": all(bool(lv.get("converged")) for lv in levels) if levels else None,
-                    "newton_iterations": top.get("newton_iterations"),
-                    "n_flags": len(res.get("flags") or [])})
+        row.update(
+            {
+                "axial_force_N": top.get("axial_force_N"),
+                "max_von_mises_Pa": top.get("max_von_mises_Pa"),
+                "max_principal_Pa": top.get("max_principal_Pa"),
+                "converged": all(bool(lv.get("converged")) for lv in levels) if levels else None,
+                "newton_iterations": top.get("newton_iterations"),
+                "n_flags": len(res.get("flags") or []),
+            }
+        )
         fat = res.get("fatigue") or {}
         summ = fat.get("summary", {}) if isinstance(fat.get("summary"), dict) else {}
         for k in sorted(summ):
@@ -421,15 +494,22 @@ def _plots(batch: Batch, rows: list[dict[str, Any]], folder: Path) -> list[Path]
 
     written = []
     for col, label in xs:
-        others = [k for k in batch.sweep if k != col and not (col == "D_over_d" and k == "placement.sheave_pitch_diameter_m")]
+        others = [
+            k for k in batch.sweep if k != col and not (col == "D_over_d" and k == "placement.sheave_pitch_diameter_m")
+        ]
         groups: dict[tuple, list[dict[str, Any]]] = {}
         for r in done:
             groups.setdefault(tuple(r[k] for k in others), []).append(r)
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
         for gkey, grp in sorted(groups.items(), key=lambda kv: repr(kv[0])):
             grp = sorted(grp, key=lambda r: r[col])
-            lab = ", ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
-                            for k, v in zip(others, gkey)) or None
+            lab = (
+                ", ".join(
+                    f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                    for k, v in zip(others, gkey)
+                )
+                or None
+            )
             ax.plot([r[col] for r in grp], [r["max_von_mises_Pa"] / 1e6 for r in grp], "o-", label=lab)
         ax.set_xlabel(label)
         ax.set_ylabel("peak von Mises at top load (MPa)")
@@ -450,6 +530,7 @@ def _plots(batch: Batch, rows: list[dict[str, Any]], folder: Path) -> list[Path]
 
 # ----------------------------------------------------------------------------- driver
 
+
 @contextmanager
 def _batch_lock(out_root: Path) -> Iterator[None]:
     import fcntl
@@ -459,8 +540,12 @@ def _batch_lock(out_root: Path) -> Iterator[None]:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         fh.close()
-        raise CaseError("--out", str(out_root), "a folder no other ropefem batch is using",
-                        "another batch is running on this output folder") from None
+        raise CaseError(
+            "--out",
+            str(out_root),
+            "a folder no other ropefem batch is using",
+            "another batch is running on this output folder",
+        ) from None
     try:
         yield
     finally:
@@ -509,9 +594,14 @@ def worker_environ(base: dict[str, str] | None = None) -> dict[str, str]:
     tun = base.get("GLIBC_TUNABLES", "")
     if "glibc.malloc.hugetlb" not in tun:
         tun = ":".join(t for t in (tun, MALLOC_TUNABLE) if t)
-    return {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-            "ROPEFEM_THREADS": "1", "MALLOC_ARENA_MAX": "1",
-            "GLIBC_TUNABLES": tun}
+    return {
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "ROPEFEM_THREADS": "1",
+        "MALLOC_ARENA_MAX": "1",
+        "GLIBC_TUNABLES": tun,
+    }
 
 
 def _worker_config(retries: int) -> dict[str, Any]:
@@ -535,7 +625,8 @@ def _worker_config(retries: int) -> dict[str, Any]:
         "distributed.nanny.pre-spawn-environ": worker_environ(),
         # import the stages while the cluster starts (and the client meshes), not in the first case
         "distributed.worker.preload": ["ropefem.batch"],
-        "distributed.worker.daemon": False, "distributed.logging.distributed": "error",
+        "distributed.worker.daemon": False,
+        "distributed.logging.distributed": "error",
     }
 
 
@@ -565,8 +656,9 @@ def dask_setup(worker: Any = None) -> None:
             pass
 
 
-def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int,
-            stages: Sequence[str] = ()) -> tuple[Any, Any]:
+def _client(
+    scheduler: str | None, workers: int, dashboard: bool, retries: int, stages: Sequence[str] = ()
+) -> tuple[Any, Any]:
     import dask
     from distributed import Client, LocalCluster
 
@@ -574,8 +666,12 @@ def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int,
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
-            raise CaseError("--scheduler", scheduler, "a running dask scheduler (dask scheduler; dask worker ADDRESS)",
-                            f"cannot connect ({type(exc).__name__})") from None
+            raise CaseError(
+                "--scheduler",
+                scheduler,
+                "a running dask scheduler (dask scheduler; dask worker ADDRESS)",
+                f"cannot connect ({type(exc).__name__})",
+            ) from None
     config = _worker_config(retries)
     config["distributed.nanny.pre-spawn-environ"]["ROPEFEM_PRELOAD_STAGES"] = ",".join(stages)
     with dask.config.set(config):
@@ -583,8 +679,14 @@ def _client(scheduler: str | None, workers: int, dashboard: bool, retries: int,
 
         with warnings.catch_warnings():  # "port 8787 in use" of the scheduler's loopback health server
             warnings.simplefilter("ignore", UserWarning)
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address="127.0.0.1:8787" if dashboard else None, silence_logs=40)
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:8787" if dashboard else None,
+                silence_logs=40,
+            )
         return Client(cluster), cluster
 
 
@@ -596,17 +698,26 @@ def _task_error(fut: Any, res: Any) -> BaseException:
     if not isinstance(exc, BaseException):
         try:
             exc = fut.exception()
-        except Exception as other:  # noqa: BLE001
+        except Exception as other:  # noqa: BLE001 - any failure of the future is the error reported
             exc = other
     if isinstance(exc, KilledWorker):
-        return RuntimeError("the worker process died on every attempt (a crash: segfault, out of memory, "
-                            "os._exit); see the worker logs")
+        return RuntimeError(
+            "the worker process died on every attempt (a crash: segfault, out of memory, os._exit); see the worker logs"
+        )
     return exc
 
 
-def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = None, workers: int = 2,
-              dashboard: bool = False, cache_dir: str | Path | None = None, progress: bool = True,
-              overwrite: bool = False) -> BatchResult:
+def run_batch(
+    batch: Batch,
+    out_root: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int = 2,
+    dashboard: bool = False,
+    cache_dir: str | Path | None = None,
+    progress: bool = True,
+    overwrite: bool = False,
+) -> BatchResult:
     """Run every unfinished case of ``batch`` into ``out_root``; ``workers=0`` runs serially
     in this process (no dask).
 
@@ -633,12 +744,12 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
             from concurrent.futures import ThreadPoolExecutor
 
             names = required_stages(batch.cases[0], batch.stages)
-            env = dict(os.environ)   # before the nannies add the worker settings to it
+            env = dict(os.environ)  # before the nannies add the worker settings to it
             with ThreadPoolExecutor(1, thread_name_prefix="ropefem-cluster") as ex:
                 starting = ex.submit(_client, None, workers, dashboard, batch.retries, names)
                 try:
                     _prebuild(batch, todo, cache, workers, env, progress)
-                except BaseException:   # Ctrl-C while meshing: stop the cluster, then re-raise
+                except BaseException:  # Ctrl-C while meshing: stop the cluster, then re-raise
                     if starting.exception() is None:
                         _close(*starting.result())
                     raise
@@ -652,8 +763,16 @@ def run_batch(batch: Batch, out_root: str | Path, *, scheduler: str | None = Non
         closing.append(th)
 
     try:
-        return _run_batch(batch, out_root, cache, client, workers, t0,
-                          on_cases_done=close_early if client is not None else None, overwrite=overwrite)
+        return _run_batch(
+            batch,
+            out_root,
+            cache,
+            client,
+            workers,
+            t0,
+            on_cases_done=close_early if client is not None else None,
+            overwrite=overwrite,
+        )
     finally:
         if closing:
             closing[0].join()
@@ -685,8 +804,7 @@ def _order(batch: Batch, pending: Sequence[int]) -> list[int]:
     return [g[r] for r in range(rounds) for g in groups.values() if r < len(g)]
 
 
-def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: dict[str, str],
-              progress: bool) -> None:
+def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: dict[str, str], progress: bool) -> None:
     """Build the load history and every mesh the cases ``todo`` need into the cache, ``lanes``
     at a time, each in a fresh subprocess (while the local cluster starts).
 
@@ -716,7 +834,7 @@ def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: d
                 running = [p for p in running if p.poll() is None]
             p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, env=env)
             running.append(p)
-            show = progress and len(jobs) == 1   # one bar; several would interleave
+            show = progress and len(jobs) == 1  # one bar; several would interleave
             assert p.stdin is not None
             p.stdin.write(pickle.dumps((batch.cases[i], batch.stages, str(cache), show)))
             p.stdin.close()
@@ -724,7 +842,7 @@ def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: d
             failed += p.wait() != 0
         running = []
     finally:
-        for p in running:   # interrupted: do not leave meshers behind
+        for p in running:  # interrupted: do not leave meshers behind
             p.kill()
             p.wait()
     if failed:
@@ -742,36 +860,69 @@ def _prebuild_one(case: dict[str, Any], stages: str, cache: str, progress: bool)
     _cached_mesh(case, Path(cache), progress)
 
 
-def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: int, t0: float,
-               on_cases_done: Callable[[], None] | None = None, overwrite: bool = False) -> "BatchResult":
+def _run_batch(
+    batch: Batch,
+    out_root: Path,
+    cache: Path,
+    client: Any,
+    workers: int,
+    t0: float,
+    on_cases_done: Callable[[], None] | None = None,
+    overwrite: bool = False,
+) -> BatchResult:
     from .progress import progress as bar
     from .progress import status as say
 
     out_root.mkdir(parents=True, exist_ok=True)
     with _batch_lock(out_root):
-        claim_batch_folder(out_root, batch.name, overwrite=overwrite)   # again, under the lock
+        claim_batch_folder(out_root, batch.name, overwrite=overwrite)  # again, under the lock
         _clean_stale(out_root)
-        write_json(out_root / "batch.json", {
-            "name": batch.name, "base_case": Path(os.path.relpath(batch.base_case, batch.path.parent)).as_posix(),
-            "stages": batch.stages,
-            "sweep": batch.sweep, "cases": [{"id": cid, "params": p, "dir": f"cases/{cid}"}
-                                            for cid, p in zip(batch.ids, batch.params)]})
+        write_json(
+            out_root / "batch.json",
+            {
+                "name": batch.name,
+                "base_case": Path(os.path.relpath(batch.base_case, batch.path.parent)).as_posix(),
+                "stages": batch.stages,
+                "sweep": batch.sweep,
+                "cases": [{"id": cid, "params": p, "dir": f"cases/{cid}"} for cid, p in zip(batch.ids, batch.params)],
+            },
+        )
         status = case_status(out_root, batch.ids)
         seen: set[str] = set()
         pending = []
         for i in _order(batch, range(len(batch.ids))):
             cid = batch.ids[i]
-            if status[cid] != "done" and cid not in seen:   # identical cases collapse to one id
+            if status[cid] != "done" and cid not in seen:  # identical cases collapse to one id
                 seen.add(cid)
                 pending.append(i)
         skipped = [cid for cid in batch.ids if status[cid] == "done"]
         manifest = out_root / "manifest.jsonl"
-        _manifest_append(manifest, {"event": "batch", "name": batch.name, "n_cases": len(batch.ids),
-                                    "n_pending": len(pending), "pid": os.getpid(), "t": time.time()})
-        say(f"batch {batch.name}: {len(batch.ids)} cases, {len(set(batch.ids)) - len(pending)} finished before, "
-            f"{len(pending)} to run")
-        tasks = [{"id": batch.ids[i], "case": batch.cases[i], "out_root": str(out_root), "cache_dir": str(cache),
-                  "stages": batch.stages, "render": batch.render} for i in pending]
+        _manifest_append(
+            manifest,
+            {
+                "event": "batch",
+                "name": batch.name,
+                "n_cases": len(batch.ids),
+                "n_pending": len(pending),
+                "pid": os.getpid(),
+                "t": time.time(),
+            },
+        )
+        say(
+            f"batch {batch.name}: {len(batch.ids)} cases, {len(set(batch.ids)) - len(pending)} finished before, "
+            f"{len(pending)} to run"
+        )
+        tasks = [
+            {
+                "id": batch.ids[i],
+                "case": batch.cases[i],
+                "out_root": str(out_root),
+                "cache_dir": str(cache),
+                "stages": batch.stages,
+                "render": batch.render,
+            }
+            for i in pending
+        ]
         ran: list[str] = []
         failed: dict[str, str] = {}
 
@@ -779,18 +930,37 @@ def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: 
             if error is None:
                 if not result.get("skipped"):
                     ran.append(cid)
-                _manifest_append(manifest, {"event": "done", "id": cid, "time_s": result.get("time_s"),
-                                            "cpu_s": result.get("cpu_s"), "pid": result.get("pid"),
-                                            "host": result.get("host"), "usage": result.get("usage"),
-                                            "stage_s": result.get("stage_s"), "t_start": result.get("t_start"),
-                                            "t_end": result.get("t_end"),
-                                            "skipped": bool(result.get("skipped")),
-                                            "recovered": bool(result.get("recovered")), "t": time.time()})
+                _manifest_append(
+                    manifest,
+                    {
+                        "event": "done",
+                        "id": cid,
+                        "time_s": result.get("time_s"),
+                        "cpu_s": result.get("cpu_s"),
+                        "pid": result.get("pid"),
+                        "host": result.get("host"),
+                        "usage": result.get("usage"),
+                        "stage_s": result.get("stage_s"),
+                        "t_start": result.get("t_start"),
+                        "t_end": result.get("t_end"),
+                        "skipped": bool(result.get("skipped")),
+                        "recovered": bool(result.get("recovered")),
+                        "t": time.time(),
+                    },
+                )
             else:
                 msg = f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"
                 failed[cid] = msg
-                _manifest_append(manifest, {"event": "failed", "id": cid, "error": msg, "t": time.time(),
-                                            "traceback": "".join(traceback.format_exception(error))[-4000:]})
+                _manifest_append(
+                    manifest,
+                    {
+                        "event": "failed",
+                        "id": cid,
+                        "error": msg,
+                        "t": time.time(),
+                        "traceback": "".join(traceback.format_exception(error))[-4000:],
+                    },
+                )
 
         with bar(total=len(tasks), desc=f"batch {batch.name}", unit="case") as pbar:
             if tasks and (workers == 0 or client is None):
@@ -806,8 +976,13 @@ def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: 
             elif tasks:
                 from distributed import as_completed
 
-                futs = client.map(execute_case, tasks, key=[f"ropefem-case-{t['id']}" for t in tasks],
-                                  retries=batch.retries, pure=False)
+                futs = client.map(
+                    execute_case,
+                    tasks,
+                    key=[f"ropefem-case-{t['id']}" for t in tasks],
+                    retries=batch.retries,
+                    pure=False,
+                )
                 ids = {f.key: t["id"] for f, t in zip(futs, tasks)}
                 for fut, res in as_completed(futs, with_results=True, raise_errors=False):
                     cid = ids[fut.key]
@@ -815,12 +990,19 @@ def _run_batch(batch: Batch, out_root: Path, cache: Path, client: Any, workers: 
                         record(cid, None, _task_error(fut, res))
                     else:
                         record(cid, res, None)
-                    fut.release()   # its result is on disk: a later worker loss must not recompute it
+                    fut.release()  # its result is on disk: a later worker loss must not recompute it
                     pbar.update(1)
                 del futs
         if on_cases_done is not None:
             on_cases_done()
         csv_path, plots = write_summary(batch, out_root)
     final = case_status(out_root, batch.ids)
-    return BatchResult(status=final, ran=ran, skipped=skipped, failed=failed, summary_csv=csv_path,
-                       plots=plots, wall_s=time.perf_counter() - t0)
+    return BatchResult(
+        status=final,
+        ran=ran,
+        skipped=skipped,
+        failed=failed,
+        summary_csv=csv_path,
+        plots=plots,
+        wall_s=time.perf_counter() - t0,
+    )

@@ -9,6 +9,7 @@
   in :data:`ENTRY_SEAL`; an entry that is truncated, altered or unsealed is not used (the
   caller rebuilds it).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -21,11 +22,21 @@ from .folders import check_free_space, refused_place
 from .io import write_json
 from .schema import CaseError
 
-__all__ = ["content_hash", "cache_root", "default_cache_dir", "checked_cache", "seal", "check_entry", "CACHE_MARKER", "ENTRY_SEAL",
-           "CACHE_VERSION", "remove_cache"]
+__all__ = [
+    "content_hash",
+    "cache_root",
+    "default_cache_dir",
+    "checked_cache",
+    "seal",
+    "check_entry",
+    "CACHE_MARKER",
+    "ENTRY_SEAL",
+    "CACHE_VERSION",
+    "remove_cache",
+]
 
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
-CACHE_VERSION = "2"   # 2: Newton first-contact rule (same answers, other iteration histories)
+CACHE_VERSION = "2"  # 2: Newton first-contact rule (same answers, other iteration histories)
 
 #: marker of a cache folder
 CACHE_MARKER = ".ropefem-cache.json"
@@ -39,8 +50,9 @@ _checked: set[Path] = set()
 
 def content_hash(kind: str, payload: Any, length: int = 16) -> str:
     """Stable hex key of ``payload`` (any JSON-serialisable data) for artifact ``kind``."""
-    text = json.dumps({"kind": kind, "version": CACHE_VERSION, "payload": payload}, sort_keys=True,
-                      separators=(",", ":"), default=str)
+    text = json.dumps(
+        {"kind": kind, "version": CACHE_VERSION, "payload": payload}, sort_keys=True, separators=(",", ":"), default=str
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
@@ -93,14 +105,14 @@ def _digest(path: Path) -> str:
 
 
 def _entry_files(folder: Path) -> list[str]:
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                  if p.is_file() and p.name != ENTRY_SEAL)
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file() and p.name != ENTRY_SEAL)
 
 
 def seal(folder: Path) -> None:
     """Record the size and SHA-256 of every file of the cache entry ``folder`` (before publishing)."""
-    files = {rel: {"size": (folder / rel).stat().st_size, "sha256": _digest(folder / rel)}
-             for rel in _entry_files(folder)}
+    files = {
+        rel: {"size": (folder / rel).stat().st_size, "sha256": _digest(folder / rel)} for rel in _entry_files(folder)
+    }
     write_json(folder / ENTRY_SEAL, {"files": files})
 
 

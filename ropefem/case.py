@@ -7,10 +7,11 @@ stages: ``strand``/``placement``/``mesh`` (geometry), ``material``/``load``/``co
 the spec of its tables (``<stage>/spec.py``); this module only reads TOML robustly and
 composes the specs, registered here by import path so stages stay decoupled.
 """
+
 from __future__ import annotations
 
 import importlib
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,7 @@ def _resolve(ref: str) -> Any:
     return getattr(importlib.import_module(module), attr)
 
 
-@lru_cache(maxsize=None)
+@cache
 def strand_case_spec() -> Section:
     fields: dict[str, Any] = {
         "name": Name(doc="case name, used for the default output folder results/<name>"),

@@ -4,6 +4,7 @@ Sub-commands live in ``ropefem/commands/<name>.py``, each with ``add_arguments(p
 ``run(args) -> int``; they are imported only when called, so ``ropefem --help`` is instant.
 Invalid input (a :class:`~ropefem.schema.CaseError`) prints one line and exits with 2.
 """
+
 from __future__ import annotations
 
 import os
@@ -15,12 +16,12 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse  # noqa: E402
-import errno  # noqa: E402
-import importlib  # noqa: E402
-import sys  # noqa: E402
+import argparse  # noqa: E402 - after the thread variables are set
+import errno  # noqa: E402 - after the thread variables are set
+import importlib  # noqa: E402 - after the thread variables are set
+import sys  # noqa: E402 - after the thread variables are set
 
-from .schema import CaseError  # noqa: E402
+from .schema import CaseError  # noqa: E402 - after the thread variables are set
 
 #: errors of a full disk or quota
 _NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
@@ -73,8 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.errno not in _NO_SPACE:
             raise
-        print(f"error: {exc.strerror} ({exc.filename or 'while writing'}): nothing half-written was left; "
-              "free space or choose another --out / --cache", file=sys.stderr)
+        print(
+            f"error: {exc.strerror} ({exc.filename or 'while writing'}): nothing half-written was left; "
+            "free space or choose another --out / --cache",
+            file=sys.stderr,
+        )
         return 1
 
 

@@ -23,6 +23,7 @@ Every command that writes a folder (``run``, ``mesh``, ``solve``, ``dynamics``, 
 * **Permissions.** Files and folders get the modes of the user's umask, like any file the user
   creates (temporary files start private; they are opened up before they are published).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -34,20 +35,41 @@ import shutil
 import signal
 import stat
 import tempfile
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from .io import dir_mode, file_mode, write_json
 from .progress import status
 from .schema import CaseError
 
-__all__ = ["MARKER", "OutputClaim", "claim_output", "output_folder", "recover", "file_lock",
-           "staged", "publish_dir", "link_tree", "file_mode", "dir_mode", "make_dir",
-           "private_tempdir_mode", "refuse_special", "fault_point", "BusyError", "refused_place", "read_marker",
-           "recover_leftovers", "claim_batch_folder",
-           "check_free_space", "min_free_bytes", "remove_owned"]
+__all__ = [
+    "MARKER",
+    "OutputClaim",
+    "claim_output",
+    "output_folder",
+    "recover",
+    "file_lock",
+    "staged",
+    "publish_dir",
+    "link_tree",
+    "file_mode",
+    "dir_mode",
+    "make_dir",
+    "private_tempdir_mode",
+    "refuse_special",
+    "fault_point",
+    "BusyError",
+    "refused_place",
+    "read_marker",
+    "recover_leftovers",
+    "claim_batch_folder",
+    "check_free_space",
+    "min_free_bytes",
+    "remove_owned",
+]
 
 #: marker file of every folder ropefem publishes (JSON: command, case, files)
 MARKER = ".ropefem.json"
@@ -68,6 +90,7 @@ class BusyError(CaseError):
 
 # ----------------------------------------------------------------------------- permissions
 
+
 def private_tempdir_mode(path: Path) -> Path:
     """``mkdtemp`` makes folders 0700: give ``path`` the umask's mode, as ``mkdir`` would."""
     os.chmod(path, dir_mode())
@@ -82,6 +105,7 @@ def make_dir(path: Path) -> Path:
 
 # ----------------------------------------------------------------------------- fault injection
 
+
 def fault_point(name: str) -> None:
     """Kill this process (SIGKILL) here when ``$ROPEFEM_FAULT`` names this point (tests only)."""
     if os.environ.get("ROPEFEM_FAULT") == name:
@@ -89,6 +113,7 @@ def fault_point(name: str) -> None:
 
 
 # ----------------------------------------------------------------------------- rename primitives
+
 
 def _renameat2(src: Path, dst: Path, flags: int) -> bool:
     """``renameat2(src, dst, flags)``; False where the kernel, libc or filesystem lacks it (or
@@ -127,6 +152,7 @@ def _move_new(src: Path, dst: Path) -> None:
 
 # ----------------------------------------------------------------------------- scanning
 
+
 def _walk(root: Path) -> tuple[list[str], list[str]]:
     """(entries that are not folders, folders) below ``root``, relative POSIX paths; links are
     listed, never followed."""
@@ -135,7 +161,7 @@ def _walk(root: Path) -> tuple[list[str], list[str]]:
     for top, dnames, fnames in os.walk(root, followlinks=False):
         rel = Path(top).relative_to(root)
         for d in list(dnames):
-            if os.path.islink(os.path.join(top, d)):   # a link to a folder is an entry, not a folder
+            if os.path.islink(os.path.join(top, d)):  # a link to a folder is an entry, not a folder
                 dnames.remove(d)
                 fnames.append(d)
             else:
@@ -191,12 +217,13 @@ def _foreign(folder: Path) -> tuple[list[str], list[str], dict[str, Any] | None]
 
 # ----------------------------------------------------------------------------- claiming
 
+
 def refused_place(final: Path) -> str | None:
     """Why ``final`` (absolute) may never be written by ropefem, or None."""
     cwd = Path.cwd().resolve()
     try:
         home: Path | None = Path.home().resolve()
-    except RuntimeError:   # no home directory known
+    except RuntimeError:  # no home directory known
         home = None
     if final == Path(final.anchor):
         return "the root folder"
@@ -222,11 +249,11 @@ def _absolute(folder: str | os.PathLike) -> Path:
 class OutputClaim:
     """An output folder checked before any work: where, for which command, what to keep."""
 
-    path: Path                      # absolute; its parent resolved
+    path: Path  # absolute; its parent resolved
     command: str
     overwrite: bool = False
     option: str = "--out"
-    keep: list[str] = field(default_factory=list)   # files ropefem did not write (kept)
+    keep: list[str] = field(default_factory=list)  # files ropefem did not write (kept)
 
 
 def _describe(names: Sequence[str], n: int = 3) -> str:
@@ -234,8 +261,10 @@ def _describe(names: Sequence[str], n: int = 3) -> str:
     return shown + (f", ... ({len(names)} in all)" if len(names) > n else "")
 
 
-_ALLOWED = ("a new or empty folder, or one ropefem wrote (it holds .ropefem.json); --overwrite writes "
-            "beside other files and keeps them")
+_ALLOWED = (
+    "a new or empty folder, or one ropefem wrote (it holds .ropefem.json); --overwrite writes "
+    "beside other files and keeps them"
+)
 
 
 def _checked_path(folder: str | os.PathLike, option: str) -> Path:
@@ -243,11 +272,16 @@ def _checked_path(folder: str | os.PathLike, option: str) -> Path:
     final = _absolute(folder)
     place = refused_place(final)
     if place is not None:
-        raise CaseError(option, str(folder), "a folder below the working directory or elsewhere, not " + place,
-                        f"refused as an output folder ({place})")
+        raise CaseError(
+            option,
+            str(folder),
+            "a folder below the working directory or elsewhere, not " + place,
+            f"refused as an output folder ({place})",
+        )
     if final.is_symlink():
-        raise CaseError(option, str(folder), "a real folder (ropefem does not write through symbolic links)",
-                        "is a symbolic link")
+        raise CaseError(
+            option, str(folder), "a real folder (ropefem does not write through symbolic links)", "is a symbolic link"
+        )
     if final.exists() and not final.is_dir():
         raise CaseError(option, str(folder), _ALLOWED, "exists and is not a folder")
     return final
@@ -270,12 +304,22 @@ def check_free_space(final: Path, option: str, shown: Any) -> None:
         probe = probe.parent
     free = shutil.disk_usage(probe).free
     if free < need:
-        raise CaseError(option, str(shown), f"a folder on a device with at least {need / 2**20:.0f} MiB free "
-                        "($ROPEFEM_MIN_FREE_BYTES)", f"only {free / 2**20:.2f} MiB free on its device:")
+        raise CaseError(
+            option,
+            str(shown),
+            f"a folder on a device with at least {need / 2**20:.0f} MiB free ($ROPEFEM_MIN_FREE_BYTES)",
+            f"only {free / 2**20:.2f} MiB free on its device:",
+        )
 
 
-def claim_output(folder: str | os.PathLike, command: str, *, overwrite: bool = False, option: str = "--out",
-                 writes: Sequence[str] = ()) -> OutputClaim:
+def claim_output(
+    folder: str | os.PathLike,
+    command: str,
+    *,
+    overwrite: bool = False,
+    option: str = "--out",
+    writes: Sequence[str] = (),
+) -> OutputClaim:
     """Check that ropefem may write ``folder`` (before any work); :class:`CaseError` if not.
 
     ``writes``: the top-level names the command writes; a file ropefem did not write there is
@@ -289,20 +333,25 @@ def claim_output(folder: str | os.PathLike, command: str, *, overwrite: bool = F
     foreign, _, marker = _foreign(final)
     clash = [f for f in foreign if f.split("/", 1)[0] in set(writes)]
     if clash:
-        raise CaseError(option, str(folder), "a folder without files of its own where ropefem writes its outputs "
-                        f"({', '.join(sorted(writes))}); move them or choose another folder",
-                        f"holds files ropefem did not write (or that changed since) in its output places "
-                        f"({_describe(clash)})")
-    accepted = set(marker.get("kept", [])) if marker else set()   # kept by an earlier --overwrite
+        raise CaseError(
+            option,
+            str(folder),
+            "a folder without files of its own where ropefem writes its outputs "
+            f"({', '.join(sorted(writes))}); move them or choose another folder",
+            f"holds files ropefem did not write (or that changed since) in its output places ({_describe(clash)})",
+        )
+    accepted = set(marker.get("kept", [])) if marker else set()  # kept by an earlier --overwrite
     new = [f for f in foreign if f not in accepted]
     if new and not overwrite:
-        raise CaseError(option, str(folder), _ALLOWED, f"holds {len(new)} file(s) ropefem did not write "
-                        f"({_describe(new)})")
+        raise CaseError(
+            option, str(folder), _ALLOWED, f"holds {len(new)} file(s) ropefem did not write ({_describe(new)})"
+        )
     claim.keep = foreign
     return claim
 
 
 # ----------------------------------------------------------------------------- locking
+
 
 @contextmanager
 def _folder_lock(final: Path, option: str) -> Iterator[None]:
@@ -314,9 +363,13 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise BusyError(option, str(final), "a folder no other ropefem process is writing",
-                            "another ropefem process is writing this folder") from None
-        try:   # the holder before us may have removed the file after we opened it: lock the new one
+            raise BusyError(
+                option,
+                str(final),
+                "a folder no other ropefem process is writing",
+                "another ropefem process is writing this folder",
+            ) from None
+        try:  # the holder before us may have removed the file after we opened it: lock the new one
             same = os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
             same = False
@@ -334,6 +387,7 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
 
 # ----------------------------------------------------------------------------- publishing
 
+
 def _new_staging(final: Path) -> Path:
     make_dir(final.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{_TMP_TAG}", dir=final.parent))
@@ -346,10 +400,20 @@ def _write_marker(tmp: Path, claim: OutputClaim, info: dict[str, Any]) -> None:
     from . import __version__
 
     files, _ = _walk(tmp)
-    listed = {f: [*_stamp(tmp / f), int((tmp / f).lstat().st_nlink > 1)] for f in files
-              if f not in (STAGING_FLAG, MARKER)}
-    write_json(tmp / MARKER, {"tool": "ropefem", "version": __version__, "command": claim.command,
-                              **info, "files": listed, "kept": sorted(claim.keep)})
+    listed = {
+        f: [*_stamp(tmp / f), int((tmp / f).lstat().st_nlink > 1)] for f in files if f not in (STAGING_FLAG, MARKER)
+    }
+    write_json(
+        tmp / MARKER,
+        {
+            "tool": "ropefem",
+            "version": __version__,
+            "command": claim.command,
+            **info,
+            "files": listed,
+            "kept": sorted(claim.keep),
+        },
+    )
 
 
 def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[str], option: str) -> None:
@@ -360,20 +424,28 @@ def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[
     for rel in keep:
         dst = tmp / rel
         if dst.exists() or dst.is_symlink():
-            raise CaseError(option, str(final), "a folder without files of its own where ropefem writes",
-                            f"holds a file ropefem did not write at one of its output paths ({rel})")
+            raise CaseError(
+                option,
+                str(final),
+                "a folder without files of its own where ropefem writes",
+                f"holds a file ropefem did not write at one of its output paths ({rel})",
+            )
         dst.parent.mkdir(parents=True, exist_ok=True)
         try:
             os.link(final / rel, dst, follow_symlinks=False)
         except OSError as exc:
-            raise CaseError(option, str(final), "a folder on a filesystem with hard links, or a new folder",
-                            f"cannot keep {rel} beside the new output ({exc.strerror})") from None
+            raise CaseError(
+                option,
+                str(final),
+                "a folder on a filesystem with hard links, or a new folder",
+                f"cannot keep {rel} beside the new output ({exc.strerror})",
+            ) from None
 
 
 def _discard(old: Path, final: Path) -> list[str]:
     """Remove what ropefem wrote in ``old`` (a replaced or abandoned folder); returns what is
     left (files that are neither ropefem's nor kept in ``final``) - those stay where they are."""
-    if (old / STAGING_FLAG).exists():   # never published, holds only ropefem's files
+    if (old / STAGING_FLAG).exists():  # never published, holds only ropefem's files
         shutil.rmtree(old, ignore_errors=True)
         return []
     owned = _owned(old, read_marker(old))
@@ -425,8 +497,11 @@ def recover(final: Path) -> None:
         os.rename(olds[-1], final)
         olds = olds[:-1]
     for p in [*olds, *parent.glob(f".{final.name}{_TMP_TAG}*")]:
-        if p.is_dir() and not p.is_symlink() and (read_marker(p) is not None or (p / STAGING_FLAG).exists()
-                                                  or not any(p.iterdir())):
+        if (
+            p.is_dir()
+            and not p.is_symlink()
+            and (read_marker(p) is not None or (p / STAGING_FLAG).exists() or not any(p.iterdir()))
+        ):
             _discard(p, final)
 
 
@@ -460,7 +535,7 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
     make_dir(final.parent)
     with _folder_lock(final, claim.option):
         recover(final)
-        if final.exists():   # check again under the lock: another process may have written it
+        if final.exists():  # check again under the lock: another process may have written it
             claim = claim_output(final, claim.command, overwrite=claim.overwrite, option=claim.option)
         tmp = _new_staging(final)
         try:
@@ -493,13 +568,12 @@ def recover_leftovers(parent: Path) -> None:
     for p in parent.iterdir():
         for tag in (_TMP_TAG, _OLD_TAG):
             if p.name.startswith(".") and tag in p.name:
-                names.add(p.name[1:p.name.index(tag)])
+                names.add(p.name[1 : p.name.index(tag)])
     for name in sorted(names):
         recover(parent / name)
 
 
-def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool = False,
-                       create: bool = True) -> Path:
+def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool = False, create: bool = True) -> Path:
     """Check (and with ``create``, mark) the output folder of a batch; returns its absolute path.
 
     A batch writes its folder case by case and deletes nothing, so the rule is: a new or empty
@@ -511,18 +585,26 @@ def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool
     if marker is not None and marker.get("command") == "batch":
         return final
     if marker is not None and not overwrite:
-        raise CaseError("--out", str(folder), "a new or empty folder, or one a batch wrote; --overwrite writes "
-                        "beside the other files and keeps them",
-                        f"holds the output of 'ropefem {marker.get('command')}'")
+        raise CaseError(
+            "--out",
+            str(folder),
+            "a new or empty folder, or one a batch wrote; --overwrite writes beside the other files and keeps them",
+            f"holds the output of 'ropefem {marker.get('command')}'",
+        )
     files = [f for f in (_walk(final)[0] if final.is_dir() else []) if f != BATCH_LOCK]
     if files and not overwrite:
-        raise CaseError("--out", str(folder), "a new or empty folder, or one a batch wrote (it holds .ropefem.json); "
-                        "--overwrite writes beside other files and keeps them",
-                        f"holds {len(files)} file(s) ropefem did not write ({_describe(files)})")
+        raise CaseError(
+            "--out",
+            str(folder),
+            "a new or empty folder, or one a batch wrote (it holds .ropefem.json); "
+            "--overwrite writes beside other files and keeps them",
+            f"holds {len(files)} file(s) ropefem did not write ({_describe(files)})",
+        )
     if create:
         make_dir(final)
-        write_json(final / MARKER, {"tool": "ropefem", "command": "batch", "batch": batch, "files": {},
-                                    "kept": sorted(files)})
+        write_json(
+            final / MARKER, {"tool": "ropefem", "command": "batch", "batch": batch, "files": {}, "kept": sorted(files)}
+        )
     return final
 
 
@@ -567,6 +649,7 @@ def _rmdir(path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- cache entries
+
 
 @contextmanager
 def file_lock(path: Path) -> Iterator[None]:

@@ -4,14 +4,16 @@ Everything the tool writes goes through these helpers: the data lands in a tempo
 in the destination folder and is then renamed over the target (``os.replace`` is atomic on
 POSIX within one filesystem).  Published files get the mode the user's umask gives.
 """
+
 from __future__ import annotations
 
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 __all__ = ["atomic_path", "write_text", "write_json", "canonical_json", "file_mode", "dir_mode"]
 
@@ -49,13 +51,14 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix if suffix is not None else target.suffix,
-                               dir=target.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=suffix if suffix is not None else target.suffix, dir=target.parent
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
-        os.chmod(tmp_path, file_mode())   # mkstemp makes it 0600; published files follow the umask
+        os.chmod(tmp_path, file_mode())  # mkstemp makes it 0600; published files follow the umask
         os.replace(tmp_path, target)
     finally:
         if tmp_path.exists():

@@ -27,6 +27,7 @@ without one of them stops with :class:`StageUnavailable` naming it instead of a 
 ``$ROPEFEM_STAGES`` may name a module whose own ``STAGES`` dict overrides entries (used by the
 tests to run the batch machinery with cheap stand-in stages).
 """
+
 from __future__ import annotations
 
 import copy
@@ -37,14 +38,16 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
+
+from geometry.spec import GEOMETRY_VERSION
+from ropefem.fem.spec import require_load
 
 from . import __version__
-from geometry.spec import GEOMETRY_VERSION
-
 from .cache import check_entry, checked_cache, content_hash, default_cache_dir, seal
 from .folders import OutputClaim, claim_output, file_lock, link_tree, output_folder, refuse_special, staged
 from .io import write_json
@@ -53,9 +56,24 @@ from .progress import status
 from .schema import CaseError
 
 __all__ = [
-    "STAGES", "StageUnavailable", "StageFailed", "get_stage", "required_stages", "check_stages",
-    "Prepared", "RunResult", "prepare", "run_case", "run", "mesh_key", "solution_key", "loads_key",
-    "case_key", "strip_timings", "input_files", "RUN_WRITES",
+    "STAGES",
+    "StageUnavailable",
+    "StageFailed",
+    "get_stage",
+    "required_stages",
+    "check_stages",
+    "Prepared",
+    "RunResult",
+    "prepare",
+    "run_case",
+    "run",
+    "mesh_key",
+    "solution_key",
+    "loads_key",
+    "case_key",
+    "strip_timings",
+    "input_files",
+    "RUN_WRITES",
 ]
 
 #: stage function -> "module:attribute" (see docs/architecture.md)
@@ -69,8 +87,14 @@ STAGES: dict[str, str] = {
 }
 
 #: which stage (for messages) each function belongs to
-_STAGE_OF = {"load_machine_case": "dynamics", "simulate": "dynamics", "build_mesh": "geometry",
-             "solve_case": "FE", "load_levels": "fatigue", "assess": "fatigue"}
+_STAGE_OF = {
+    "load_machine_case": "dynamics",
+    "simulate": "dynamics",
+    "build_mesh": "geometry",
+    "solve_case": "FE",
+    "load_levels": "fatigue",
+    "assess": "fatigue",
+}
 
 #: keys that carry wall-clock time; kept out of deterministic result files
 _TIMING_KEYS = {"time_s", "timings", "wall_s", "elapsed_s"}
@@ -98,8 +122,7 @@ class StageUnavailable(RuntimeError):
 
     def __init__(self, name: str, ref: str, reason: str):
         self.name, self.ref, self.reason = name, ref, reason
-        super().__init__(f"the {_STAGE_OF.get(name, name)} stage is not available in this build "
-                         f"({ref}: {reason})")
+        super().__init__(f"the {_STAGE_OF.get(name, name)} stage is not available in this build ({ref}: {reason})")
 
 
 def _overrides() -> dict[str, Any]:
@@ -152,6 +175,7 @@ def check_stages(case: dict[str, Any], stages: str = "full") -> None:
 
 # ----------------------------------------------------------------------------- hashing
 
+
 def _public(d: Any) -> Any:
     """``d`` without private keys (``_path`` ...) at any depth: hashes must not see file paths."""
     if isinstance(d, dict):
@@ -177,8 +201,7 @@ def solution_key(case: dict[str, Any], axial_force_N: float | None) -> str:
     load = dict(case["load"])
     if axial_force_N is not None:
         load["axial_force_N"], load["axial_displacement_m"] = float(axial_force_N), None
-    payload = {"mesh": mesh_key(case), "load": load,
-               **{k: case[k] for k in ("material", "contact", "solver")}}
+    payload = {"mesh": mesh_key(case), "load": load, **{k: case[k] for k in ("material", "contact", "solver")}}
     return content_hash("solution", payload)
 
 
@@ -187,14 +210,16 @@ def case_key(case: dict[str, Any], source: dict[str, Any] | None = None, stages:
     or load-history file content, not their paths), the stages run."""
     body = {k: v for k, v in _public(case).items() if k not in ("name", "description")}
     if stages == "full" and has_duty_cycle(case):
-        body["duty_cycle"] = dict(body["duty_cycle"], machine_case=None, loads_csv=None,
-                                  source=_public(source) if source else None)
+        body["duty_cycle"] = dict(
+            body["duty_cycle"], machine_case=None, loads_csv=None, source=_public(source) if source else None
+        )
     else:
         body.pop("duty_cycle", None)
     return content_hash("case", {"case": body, "stages": stages})
 
 
 # ----------------------------------------------------------------------------- timings
+
 
 def _is_timing(key: str) -> bool:
     return key in _TIMING_KEYS or key.startswith(("time_", "timing", "wall_")) or key.endswith(("_time_s", "_wall_s"))
@@ -212,6 +237,7 @@ def strip_timings(obj: Any) -> Any:
 
 # ----------------------------------------------------------------------------- cached stages
 
+
 def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
     """Whether the cache entry ``folder`` is complete and intact; a damaged one is said and removed
     (it is rebuilt by the caller)."""
@@ -221,12 +247,11 @@ def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
     if problem != "missing":
         if progress:
             status(f"cache: entry {folder.name} not used ({problem}); rebuilding it")
-        shutil.rmtree(folder, ignore_errors=True)   # a cache entry: ropefem's alone
+        shutil.rmtree(folder, ignore_errors=True)  # a cache entry: ropefem's alone
     return False
 
 
-def _cached_history(source: dict[str, Any], cache: Path, progress: bool,
-                    publish: bool = True) -> tuple[Any, str, bool]:
+def _cached_history(source: dict[str, Any], cache: Path, progress: bool, publish: bool = True) -> tuple[Any, str, bool]:
     """The load history of ``source`` from the cache, simulating (or reading) it first if needed.
 
     ``publish=False``: a history not cached yet is not stored (the caller validates it first and
@@ -287,8 +312,14 @@ def _cached_mesh(case: dict[str, Any], cache: Path, progress: bool) -> tuple[Any
     return mesh, key, bool({n for n in after - before if not n.startswith(".")})
 
 
-def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cache: Path,
-                     progress: bool, warm: dict[str, Any] | None = None) -> tuple[Path, str, bool]:
+def _cached_solution(
+    case: dict[str, Any],
+    mesh: Any,
+    force_N: float | None,
+    cache: Path,
+    progress: bool,
+    warm: dict[str, Any] | None = None,
+) -> tuple[Path, str, bool]:
     """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve."""
     key = solution_key(case, force_N)
     folder = cache / "solutions" / key
@@ -310,14 +341,15 @@ def _cached_solution(case: dict[str, Any], mesh: Any, force_N: float | None, cac
 
 # ----------------------------------------------------------------------------- the pipeline
 
+
 @dataclass
 class Prepared:
     """A validated case with everything that must succeed before any output is written."""
 
     case: dict[str, Any]
     stages: str = "full"
-    source: dict[str, Any] | None = None   # load source, see load_source()
-    history: Any = None             # dynamics.history.LoadHistory
+    source: dict[str, Any] | None = None  # load source, see load_source()
+    history: Any = None  # dynamics.history.LoadHistory
     loads_key: str | None = None
     loads_cached: bool = False
     levels_N: list[float | None] = field(default_factory=lambda: [None])
@@ -334,8 +366,12 @@ def _read_loads_csv(path: Path) -> Any:
     try:
         return LoadHistory.read_csv(path)
     except (ValueError, IndexError, OSError) as exc:
-        raise CaseError("duty_cycle.loads_csv", str(path), "a loads.csv written by ropefem dynamics",
-                        f"unreadable load history ({str(exc).splitlines()[0]})") from None
+        raise CaseError(
+            "duty_cycle.loads_csv",
+            str(path),
+            "a loads.csv written by ropefem dynamics",
+            f"unreadable load history ({str(exc).splitlines()[0]})",
+        ) from None
 
 
 def _input_path(case: dict[str, Any], key: str) -> Path:
@@ -362,8 +398,12 @@ def load_source(case: dict[str, Any]) -> dict[str, Any] | None:
         _read_loads_csv(path)  # unreadable -> CaseError now, before any output
         return {"kind": "csv", "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "_path": str(path)}
     path = _input_path(case, "machine_case")
-    return {"kind": "machine", "machine": load_machine(case), "_path": str(path),
-            "_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    return {
+        "kind": "machine",
+        "machine": load_machine(case),
+        "_path": str(path),
+        "_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+    }
 
 
 def load_machine(case: dict[str, Any]) -> dict[str, Any]:
@@ -372,12 +412,14 @@ def load_machine(case: dict[str, Any]) -> dict[str, Any]:
     try:
         return get_stage("load_machine_case")(path)
     except CaseError as exc:  # name the file: its keys are not the strand case's
-        raise CaseError(f"{case['duty_cycle']['machine_case']}:{exc.path}", exc.value, exc.allowed,
-                        exc.problem) from None
+        raise CaseError(
+            f"{case['duty_cycle']['machine_case']}:{exc.path}", exc.value, exc.allowed, exc.problem
+        ) from None
 
 
-def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None = None,
-            progress: bool = True) -> Prepared:
+def prepare(
+    case: dict[str, Any], stages: str = "full", cache_dir: Path | None = None, progress: bool = True
+) -> Prepared:
     """Everything that can reject the case, before any output: stage availability, the
     machine case, the load history (cached) and the fatigue stage's load levels (which
     check the load similitude, e.g. a model load above the strand's breaking force)."""
@@ -388,19 +430,23 @@ def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None =
     if full:
         cache = _cache(cache_dir, create=False)
         with _step("dynamics (load history)", 1, 5) as t:
-            prep.history, prep.loads_key, prep.loads_cached = _cached_history(prep.source, cache, progress,
-                                                                              publish=False)
+            prep.history, prep.loads_key, prep.loads_cached = _cached_history(
+                prep.source, cache, progress, publish=False
+            )
         prep.timings["dynamics_s"] = t.seconds
         levels = get_stage("load_levels")(case, prep.history)
         if not levels:
-            raise CaseError("duty_cycle", case["duty_cycle"]["machine_case"] or case["duty_cycle"]["loads_csv"],
-                            "a load history that loads the rope", "no load levels")
+            raise CaseError(
+                "duty_cycle",
+                case["duty_cycle"]["machine_case"] or case["duty_cycle"]["loads_csv"],
+                "a load history that loads the rope",
+                "no load levels",
+            )
         prep.levels_N = sorted(float(x) for x in levels)
-        if not prep.loads_cached:   # valid: keep it for the next run
+        if not prep.loads_cached:  # valid: keep it for the next run
             _publish_history(prep.history, prep.loads_key, cache)
-    elif case["load"]["axial_force_N"] is None and case["load"]["axial_displacement_m"] is None:
-        raise CaseError("load.axial_force_N", None, "a force (N) or load.axial_displacement_m",
-                        "missing load")
+    else:
+        require_load(case["load"])
     check_stages(case, stages)  # after the input checks: bad input is reported as such first
     return prep
 
@@ -408,9 +454,9 @@ def prepare(case: dict[str, Any], stages: str = "full", cache_dir: Path | None =
 @dataclass
 class RunResult:
     out_dir: Path
-    results: dict[str, Any]     # results.json (deterministic)
-    timings: dict[str, Any]     # timings.json
-    figures: list[str]          # PNGs relative to out_dir
+    results: dict[str, Any]  # results.json (deterministic)
+    timings: dict[str, Any]  # timings.json
+    figures: list[str]  # PNGs relative to out_dir
 
 
 def _wires(res: dict[str, Any]) -> list[dict[str, Any]]:
@@ -420,19 +466,28 @@ def _wires(res: dict[str, Any]) -> list[dict[str, Any]]:
 
 def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: str) -> dict[str, Any]:
     wires = _wires(res)
-    hot = max((w for w in wires if w.get("max_von_mises_Pa") is not None),
-              key=lambda w: w["max_von_mises_Pa"], default=None)
+    hot = max(
+        (w for w in wires if w.get("max_von_mises_Pa") is not None), key=lambda w: w["max_von_mises_Pa"], default=None
+    )
     return {
         "axial_force_N": force_N if force_N is not None else res.get("applied_axial_force_N"),
-        "solution_key": key, "dir": rel,
-        "converged": res.get("converged"), "newton_iterations": res.get("newton_iterations"),
-        "dofs": res.get("dofs"), "reaction_force_N": res.get("reaction_force_N"),
-        "axial_strain": res.get("axial_strain"), "end_torque_Nm": res.get("end_torque_Nm"),
+        "solution_key": key,
+        "dir": rel,
+        "converged": res.get("converged"),
+        "newton_iterations": res.get("newton_iterations"),
+        "dofs": res.get("dofs"),
+        "reaction_force_N": res.get("reaction_force_N"),
+        "axial_strain": res.get("axial_strain"),
+        "end_torque_Nm": res.get("end_torque_Nm"),
         "max_von_mises_Pa": hot.get("max_von_mises_Pa") if hot else None,
-        "max_principal_Pa": max((w["max_principal_Pa"] for w in wires if w.get("max_principal_Pa") is not None),
-                                default=None),
-        "hot_spot": ({"wire": hot.get("name", hot.get("id")), "layer": hot.get("layer"),
-                      "location_m": hot.get("location_m")} if hot else None),
+        "max_principal_Pa": max(
+            (w["max_principal_Pa"] for w in wires if w.get("max_principal_Pa") is not None), default=None
+        ),
+        "hot_spot": (
+            {"wire": hot.get("name", hot.get("id")), "layer": hot.get("layer"), "location_m": hot.get("location_m")}
+            if hot
+            else None
+        ),
         "flags": res.get("flags", []),
     }
 
@@ -446,26 +501,46 @@ def _layer_table(res: dict[str, Any]) -> list[dict[str, Any]]:
     for layer in sorted(layers):
         ws = layers[layer]
         forces = [w["axial_force_N"] for w in ws if w.get("axial_force_N") is not None]
-        rows.append({
-            "layer": layer, "n_wires": len(ws),
-            "mean_axial_force_N": sum(forces) / len(forces) if forces else None,
-            "max_von_mises_Pa": max((w["max_von_mises_Pa"] for w in ws if w.get("max_von_mises_Pa") is not None),
-                                    default=None),
-            "max_principal_Pa": max((w["max_principal_Pa"] for w in ws if w.get("max_principal_Pa") is not None),
-                                    default=None),
-        })
+        rows.append(
+            {
+                "layer": layer,
+                "n_wires": len(ws),
+                "mean_axial_force_N": sum(forces) / len(forces) if forces else None,
+                "max_von_mises_Pa": max(
+                    (w["max_von_mises_Pa"] for w in ws if w.get("max_von_mises_Pa") is not None), default=None
+                ),
+                "max_principal_Pa": max(
+                    (w["max_principal_Pa"] for w in ws if w.get("max_principal_Pa") is not None), default=None
+                ),
+            }
+        )
     return rows
 
 
 def _history_summary(hist: Any, rope: str, key: str) -> dict[str, Any]:
     tension = hist.tension(rope)
-    return {"key": key, "rope": rope, "n_samples": int(len(hist.t_s)), "duration_s": hist.duration_s,
-            "peak_tension_N": float(tension.max()), "min_tension_N": float(tension.min())}
+    return {
+        "key": key,
+        "rope": rope,
+        "n_samples": int(len(hist.t_s)),
+        "duration_s": hist.duration_s,
+        "peak_tension_N": float(tension.max()),
+        "min_tension_N": float(tension.min()),
+    }
 
 
 #: top-level names ``ropefem run`` writes in its output folder
-RUN_WRITES = ("dynamics", "mesh", "solve", "fatigue", "figures", "results.json", "timings.json", "report.md",
-              "report.html")
+RUN_WRITES = (
+    "dynamics",
+    "mesh",
+    "solve",
+    "fatigue",
+    "figures",
+    "results.json",
+    "timings.json",
+    "report.md",
+    "report.html",
+)
 
 
 def _cache(cache_dir: str | Path | None, create: bool = True) -> Path:
@@ -483,9 +558,18 @@ def input_files(case: dict[str, Any], source: dict[str, Any] | None) -> dict[str
     return {key: {"path": Path(rel).as_posix(), "sha256": source.get("sha256") or source.get("_sha256")}}
 
 
-def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages: str = "full",
-             cache_dir: str | Path | None = None, render: bool = True, report: bool = True,
-             progress: bool = True, prepared: Prepared | None = None, overwrite: bool = False) -> RunResult:
+def run_case(
+    case: dict[str, Any],
+    out_dir: str | Path | OutputClaim,
+    *,
+    stages: str = "full",
+    cache_dir: str | Path | None = None,
+    render: bool = True,
+    report: bool = True,
+    progress: bool = True,
+    prepared: Prepared | None = None,
+    overwrite: bool = False,
+) -> RunResult:
     """Run the pipeline for a validated case; publish everything in the folder ``out_dir``.
 
     ``out_dir`` is a path or a :class:`~ropefem.folders.OutputClaim` checked earlier; ropefem
@@ -498,16 +582,23 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
     ``report.md`` and ``report.html``.
     """
     t_start = time.perf_counter()
-    claim = out_dir if isinstance(out_dir, OutputClaim) else claim_output(out_dir, "run", overwrite=overwrite,
-                                                                          writes=RUN_WRITES)
+    claim = (
+        out_dir
+        if isinstance(out_dir, OutputClaim)
+        else claim_output(out_dir, "run", overwrite=overwrite, writes=RUN_WRITES)
+    )
     out_dir = claim.path
     cache = _cache(cache_dir)
     prep = prepared or prepare(case, stages, cache, progress)
     timings: dict[str, Any] = dict(prep.timings)
     n_steps = 5
     cid = case_key(case, prep.source, stages)
-    results: dict[str, Any] = {"ropefem_version": __version__, "case": {"name": case["name"], "id": cid},
-                               "stages": stages, "inputs": input_files(case, prep.source)}
+    results: dict[str, Any] = {
+        "ropefem_version": __version__,
+        "case": {"name": case["name"], "id": cid},
+        "stages": stages,
+        "inputs": input_files(case, prep.source),
+    }
     with output_folder(claim, case=case["name"], case_id=cid) as tmp:
         # 1. load history (already computed in prepare)
         if prep.with_fatigue:
@@ -524,8 +615,10 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
             mesh.write(tmp / "mesh")
         timings["mesh_s"], timings["mesh_built"] = t.seconds, built
         # the cached mesh may have been built for another case (same geometry): drop its name
-        results["mesh"] = {"key": mkey, **{k: v for k, v in strip_timings(_mesh_info(mesh)).items()
-                                           if k not in ("case", "name")}}
+        results["mesh"] = {
+            "key": mkey,
+            **{k: v for k, v in strip_timings(_mesh_info(mesh)).items() if k not in ("case", "name")},
+        }
         # 3. solves
         levels = []
         solutions: dict[float, dict[str, Any]] = {}
@@ -550,9 +643,11 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
                 solve_t[rel] = round(time.perf_counter() - t0, 3)
                 if hit:
                     timings.setdefault("cache_hits", []).append(rel)
-                status(f"    level {i}: F = {level['axial_force_N']:.6g} N, "
-                       f"max von Mises {(level['max_von_mises_Pa'] or float('nan')) / 1e6:.1f} MPa"
-                       + (" (cached)" if hit else ""))
+                status(
+                    f"    level {i}: F = {level['axial_force_N']:.6g} N, "
+                    f"max von Mises {(level['max_von_mises_Pa'] or float('nan')) / 1e6:.1f} MPa"
+                    + (" (cached)" if hit else "")
+                )
             levels = [by_index[i] for i in sorted(by_index)]
         timings["solve_s"], timings["solve_levels_s"] = t.seconds, solve_t
         results["levels"] = levels
@@ -560,14 +655,23 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
         top_res = json.loads((tmp / levels[top]["dir"] / "results.json").read_text())
         results["layers"] = _layer_table(top_res)
         results["contact_pairs"] = strip_timings(top_res.get("contact_pairs", []))
-        flags = [dict(f, level=i) if isinstance(f, dict) else {"level": i, "reason": str(f)}
-                 for i, lv in enumerate(levels) for f in (lv["flags"] or [])]
+        flags = [
+            dict(f, level=i) if isinstance(f, dict) else {"level": i, "reason": str(f)}
+            for i, lv in enumerate(levels)
+            for f in (lv["flags"] or [])
+        ]
         yield_Pa = case["material"]["yield_strength_Pa"]
         above = [i for i, lv in enumerate(levels) if (lv["max_von_mises_Pa"] or 0.0) > yield_Pa]
         if above:  # linear elasticity is not valid there: say so next to the numbers
-            flags.append({"where": "strand", "quantity": "max_von_mises_Pa", "levels": above,
-                          "yield_strength_Pa": yield_Pa,
-                          "reason": "von Mises above the yield strength: linear elasticity not valid there"})
+            flags.append(
+                {
+                    "where": "strand",
+                    "quantity": "max_von_mises_Pa",
+                    "levels": above,
+                    "yield_strength_Pa": yield_Pa,
+                    "reason": "von Mises above the yield strength: linear elasticity not valid there",
+                }
+            )
         # 4. fatigue
         if prep.with_fatigue:
             with _step("fatigue", 4, n_steps) as t:
@@ -575,8 +679,10 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
                 rep.write(tmp / "fatigue")
             timings["fatigue_s"] = t.seconds
             results["fatigue"] = strip_timings(rep.data)
-            flags += [dict(f, stage="fatigue") if isinstance(f, dict) else {"stage": "fatigue", "reason": str(f)}
-                      for f in rep.data.get("flags", []) or []]
+            flags += [
+                dict(f, stage="fatigue") if isinstance(f, dict) else {"stage": "fatigue", "reason": str(f)}
+                for f in rep.data.get("flags", []) or []
+            ]
         else:
             results["fatigue"] = None
         results["flags"] = _unique_flags(flags)
@@ -585,25 +691,36 @@ def run_case(case: dict[str, Any], out_dir: str | Path | OutputClaim, *, stages:
         with _step("renders and report", 5, n_steps) as t:
             if prep.with_fatigue:
                 from .report import plot_history
-                figures.append(plot_history(prep.history, case["duty_cycle"]["rope"],
-                                            tmp / "dynamics" / "loads.png").relative_to(tmp).as_posix())
+
+                figures.append(
+                    plot_history(prep.history, case["duty_cycle"]["rope"], tmp / "dynamics" / "loads.png")
+                    .relative_to(tmp)
+                    .as_posix()
+                )
             if render:
                 from .render import render_solution
+
                 vtu = tmp / levels[top]["dir"] / "solution.vtu"
                 if vtu.is_file():
                     hs = levels[top]["hot_spot"] or {}
-                    figures += [p.relative_to(tmp).as_posix()
-                                for p in render_solution(vtu, tmp / "figures", info=_mesh_info(mesh),
-                                                         hot_spot_m=hs.get("location_m"),
-                                                         hot_value_Pa=levels[top]["max_von_mises_Pa"])]
+                    figures += [
+                        p.relative_to(tmp).as_posix()
+                        for p in render_solution(
+                            vtu,
+                            tmp / "figures",
+                            info=_mesh_info(mesh),
+                            hot_spot_m=hs.get("location_m"),
+                            hot_value_Pa=levels[top]["max_von_mises_Pa"],
+                        )
+                    ]
             if prep.with_fatigue:
                 figures += sorted(p.relative_to(tmp).as_posix() for p in (tmp / "fatigue").glob("*.png"))
             results["figures"] = figures
             write_json(tmp / "results.json", results)
             timings["total_s"] = time.perf_counter() - t_start
-            write_json(tmp / "timings.json", timings)
             if report:
                 from .report import write_report
+
                 write_report(tmp, results, timings, yield_Pa=case["material"]["yield_strength_Pa"])
         timings["renders_s"] = t.seconds
         write_json(tmp / "timings.json", timings)
@@ -616,16 +733,6 @@ def _unique_flags(flags: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for f in flags:
         seen.setdefault(json.dumps(f, sort_keys=True, default=str), f)
     return [seen[k] for k in sorted(seen)]
-
-
-def flag_text(flag: Any) -> str:
-    """One line for a flag (dict with where/quantity/reason, or a string)."""
-    if not isinstance(flag, dict):
-        return str(flag)
-    where = flag.get("where") or flag.get("wire") or flag.get("stage") or ""
-    lv = flag.get("level", flag.get("levels"))
-    lv = f" (level {lv})" if lv is not None else ""
-    return f"{where}{lv}: {flag.get('reason') or flag.get('quantity') or json.dumps(flag, sort_keys=True)}"
 
 
 def _mesh_info(mesh: Any) -> dict[str, Any]:

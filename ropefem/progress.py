@@ -3,11 +3,13 @@
 A thin wrapper over tqdm so every stage looks the same; ``ROPEFEM_QUIET=1`` (CI, tests,
 ``--quiet``) or a non-terminal stderr silences them.
 """
+
 from __future__ import annotations
 
 import os
 import sys
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from tqdm.auto import tqdm
 
@@ -22,11 +24,21 @@ def set_quiet(flag: bool = True) -> None:
     os.environ["ROPEFEM_QUIET"] = "1" if flag else "0"
 
 
-def progress(iterable: Iterable | None = None, total: int | None = None, desc: str = "",
-             unit: str = "it", **kw: Any) -> tqdm:
+def progress(
+    iterable: Iterable | None = None, total: int | None = None, desc: str = "", unit: str = "it", **kw: Any
+) -> tqdm:
     """A tqdm bar on stderr, disabled in quiet mode and when stderr is not a terminal."""
-    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=True if quiet() else None,
-                file=sys.stderr, dynamic_ncols=True, leave=False, **kw)
+    return tqdm(
+        iterable,
+        total=total,
+        desc=desc,
+        unit=unit,
+        disable=True if quiet() else None,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        leave=False,
+        **kw,
+    )
 
 
 def status(message: str) -> None:
@@ -47,7 +59,7 @@ class stage:
         self.prefix = f"[{index}/{total}] " if index is not None and total is not None else ""
         self.seconds = 0.0
 
-    def __enter__(self) -> "stage":
+    def __enter__(self) -> stage:
         import time
 
         self._t0 = time.perf_counter()
@@ -80,7 +92,10 @@ class NewtonBar:
 
     @staticmethod
     def describe(rec: dict) -> str:
-        txt = f"active {rec.get('active', '?')} (changed {rec.get('changed', '?')}), residual {rec.get('residual', float('nan')):.2e}"
+        txt = (
+            f"active {rec.get('active', '?')} (changed {rec.get('changed', '?')}), "
+            f"residual {rec.get('residual', float('nan')):.2e}"
+        )
         if "increment" in rec:  # frictional load increments (ropefem.fem.friction)
             txt = f"increment {rec['increment']}: " + txt
         if rec.get("cg_iterations"):
@@ -96,6 +111,7 @@ class NewtonBar:
         if self.lines:
             status(f"{self.desc}{stage_} {rec.get('iteration', '?')}: {self.describe(rec)}")
             return
+        assert self.bar is not None
         self.bar.set_description_str(self.desc + stage_, refresh=False)
         self.bar.set_postfix_str(self.describe(rec), refresh=False)
         self.bar.update(1)

@@ -15,20 +15,32 @@ geometry, no anti-aliasing.  Views (see :func:`render_solution`):
 * ``contact_pressure.png`` — contact pressure on the sheave groove (or on the wire surfaces
   of a straight strand), when the solution carries a contact-pressure field.
 """
+
 from __future__ import annotations
 
 import ctypes.util
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from .io import atomic_path
 
-__all__ = ["WINDOW_SIZE", "setup_offscreen", "find_array", "render_solution", "render_von_mises",
-           "render_section", "render_layers", "render_contact", "hot_spot", "local_axis"]
+__all__ = [
+    "WINDOW_SIZE",
+    "setup_offscreen",
+    "find_array",
+    "render_solution",
+    "render_von_mises",
+    "render_section",
+    "render_layers",
+    "render_contact",
+    "hot_spot",
+    "local_axis",
+]
 
 #: every PNG has this size (px): width, height
 WINDOW_SIZE = (1200, 800)
@@ -148,8 +160,9 @@ def _plotter(shape: tuple[int, int] = (1, 1)) -> Any:
     setup_offscreen()
     import pyvista as pv
 
-    p = pv.Plotter(off_screen=True, window_size=list(WINDOW_SIZE), shape=shape, border=False,
-                   theme=pv.themes.DocumentTheme())
+    p = pv.Plotter(
+        off_screen=True, window_size=list(WINDOW_SIZE), shape=shape, border=False, theme=pv.themes.DocumentTheme()
+    )
     p.set_background(_BACKGROUND)
     return p
 
@@ -170,8 +183,16 @@ def _look(p: Any, center: np.ndarray, view_dir: np.ndarray, up: np.ndarray, para
 
 
 def _scalar_bar(title: str) -> dict[str, Any]:
-    return {"title": title, "vertical": True, "position_x": 0.88, "position_y": 0.15,
-            "height": 0.7, "width": 0.06, "fmt": "%.4g", "color": "black"}
+    return {
+        "title": title,
+        "vertical": True,
+        "position_x": 0.88,
+        "position_y": 0.15,
+        "height": 0.7,
+        "width": 0.06,
+        "fmt": "%.4g",
+        "color": "black",
+    }
 
 
 def _vm_mpa(grid: Any) -> tuple[Any, str]:
@@ -219,8 +240,14 @@ def render_von_mises(grid: Any, path: Path, info: dict | None = None, magnify: f
     center, view, up = _overview_camera(g, axis)
     surf = _surface(g)
     p = _plotter()
-    p.add_mesh(surf, scalars="vm_MPa", preference=assoc, cmap=_CMAP, show_edges=False,
-               scalar_bar_args=_scalar_bar("von Mises (MPa)"))
+    p.add_mesh(
+        surf,
+        scalars="vm_MPa",
+        preference=assoc,
+        cmap=_CMAP,
+        show_edges=False,
+        scalar_bar_args=_scalar_bar("von Mises (MPa)"),
+    )
     if sheave is not None:
         p.add_mesh(_surface(sheave), color="lightgrey", opacity=0.3)
     p.add_text(title, position="upper_left", font_size=12, color="black")
@@ -229,8 +256,13 @@ def render_von_mises(grid: Any, path: Path, info: dict | None = None, magnify: f
     return _save(p, path)
 
 
-def render_section(grid: Any, path: Path, info: dict | None = None, hot_spot_m: Sequence[float] | None = None,
-                   hot_value_Pa: float | None = None) -> Path:
+def render_section(
+    grid: Any,
+    path: Path,
+    info: dict | None = None,
+    hot_spot_m: Sequence[float] | None = None,
+    hot_value_Pa: float | None = None,
+) -> Path:
     """Cut normal to the local strand axis through the wires' von Mises hot spot (the sheave,
     if any, is cut too), coloured by von Mises.  ``hot_spot_m``: the FE stage's reported hot
     spot (it excludes the end zones); default the largest nodal value of ``grid``'s wires."""
@@ -245,17 +277,20 @@ def render_section(grid: Any, path: Path, info: dict | None = None, hot_spot_m: 
     n1, n2 = _frame(axis)
     p = _plotter()
     if cut.n_points:
-        p.add_mesh(cut, scalars="vm_MPa", preference=assoc, cmap=_CMAP,
-                   scalar_bar_args=_scalar_bar("von Mises (MPa)"))
+        p.add_mesh(cut, scalars="vm_MPa", preference=assoc, cmap=_CMAP, scalar_bar_args=_scalar_bar("von Mises (MPa)"))
         edges = cut.extract_feature_edges(boundary_edges=True, feature_edges=False, manifold_edges=False)
         if edges.n_points:
             p.add_mesh(edges, color="black", line_width=1)
     import pyvista as pv
 
     p.add_mesh(pv.PolyData(where[None, :]), color="red", point_size=14, render_points_as_spheres=True)
-    p.add_text(f"section at the hot spot: {value / 1e6:.0f} MPa at "
-               f"({where[0] * 1e3:.2f}, {where[1] * 1e3:.2f}, {where[2] * 1e3:.2f}) mm",
-               position="upper_left", font_size=11, color="black")
+    p.add_text(
+        f"section at the hot spot: {value / 1e6:.0f} MPa at "
+        f"({where[0] * 1e3:.2f}, {where[1] * 1e3:.2f}, {where[2] * 1e3:.2f}) mm",
+        position="upper_left",
+        font_size=11,
+        color="black",
+    )
     center = np.asarray(cut.center) if cut.n_points else where
     _look(p, center, axis, n2, parallel=True)
     return _save(p, path)
@@ -281,10 +316,16 @@ def render_layers(grid: Any, path: Path, info: dict | None = None) -> Path | Non
     for k, lay in enumerate(layers):
         p.subplot(k // cols, k % cols)
         part = _surface(g.extract_cells(np.flatnonzero(layer == lay)))
-        p.add_mesh(part, scalars="vm_MPa", preference=assoc, cmap=_CMAP, clim=clim,
-                   show_scalar_bar=(k == len(layers) - 1), scalar_bar_args=_scalar_bar("von Mises (MPa)"))
-        p.add_text(f"layer {lay}" + (" (core)" if lay == 0 else ""), position="upper_left",
-                   font_size=10, color="black")
+        p.add_mesh(
+            part,
+            scalars="vm_MPa",
+            preference=assoc,
+            cmap=_CMAP,
+            clim=clim,
+            show_scalar_bar=(k == len(layers) - 1),
+            scalar_bar_args=_scalar_bar("von Mises (MPa)"),
+        )
+        p.add_text(f"layer {lay}" + (" (core)" if lay == 0 else ""), position="upper_left", font_size=10, color="black")
         center, view, up = _overview_camera(g, axis)
         _look(p, center, view, up)
     return _save(p, path)
@@ -306,8 +347,9 @@ def _sheave_cells(grid: Any, info: dict | None) -> np.ndarray | None:
     return None
 
 
-def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any = None,
-                   sheave_pairs: Sequence[int] | None = None) -> Path | None:
+def render_contact(
+    grid: Any, path: Path, info: dict | None = None, contact: Any = None, sheave_pairs: Sequence[int] | None = None
+) -> Path | None:
     """Contact pressure (MPa) on the sheave groove, or on the wire surfaces without a sheave.
 
     ``contact`` is the FE stage's ``contact.vtu`` (slave facets with cell data
@@ -357,8 +399,9 @@ def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any
         p.add_mesh(_surface(grid.extract_cells(sheave)), color="lightgrey", opacity=0.35)
     elif contact is not None:  # wire-wire contact lines lie inside the strand: show it see-through
         p.add_mesh(_surface(_split(grid, info)[0]), color="lightgrey", opacity=0.2)
-    p.add_mesh(surf, scalars="p_MPa", preference=assoc, cmap="plasma",
-               scalar_bar_args=_scalar_bar("contact pressure (MPa)"))
+    p.add_mesh(
+        surf, scalars="p_MPa", preference=assoc, cmap="plasma", scalar_bar_args=_scalar_bar("contact pressure (MPa)")
+    )
     p.add_text(f"contact pressure on the {where}", position="upper_left", font_size=12, color="black")
     _look(p, center, view, up)
     if on_groove:  # frame the contact patch, not the whole sheave sector
@@ -366,9 +409,14 @@ def render_contact(grid: Any, path: Path, info: dict | None = None, contact: Any
     return _save(p, path)
 
 
-def render_solution(vtu: str | Path, out_dir: str | Path, info: dict | None = None,
-                    views: Sequence[str] = ("von_mises", "section", "layers", "contact_pressure"),
-                    hot_spot_m: Sequence[float] | None = None, hot_value_Pa: float | None = None) -> list[Path]:
+def render_solution(
+    vtu: str | Path,
+    out_dir: str | Path,
+    info: dict | None = None,
+    views: Sequence[str] = ("von_mises", "section", "layers", "contact_pressure"),
+    hot_spot_m: Sequence[float] | None = None,
+    hot_value_Pa: float | None = None,
+) -> list[Path]:
     """Render the standard views of ``vtu`` into ``out_dir``; returns the PNGs written.
 
     ``hot_spot_m`` / ``hot_value_Pa``: where the section is cut (default: the largest nodal
@@ -385,8 +433,7 @@ def render_solution(vtu: str | Path, out_dir: str | Path, info: dict | None = No
             import json
 
             pairs = json.loads((vtu.parent / "results.json").read_text()).get("contact_pairs", [])
-            sheave_pairs = [k for k, pr in enumerate(pairs)
-                            if any("sheave" in str(n) for n in pr.get("names", []))]
+            sheave_pairs = [k for k, pr in enumerate(pairs) if any("sheave" in str(n) for n in pr.get("names", []))]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -394,11 +441,13 @@ def render_solution(vtu: str | Path, out_dir: str | Path, info: dict | None = No
         if name == "contact_pressure":
             path = render_contact(grid, out / f"{name}.png", info=info, contact=contact, sheave_pairs=sheave_pairs)
         elif name == "section":
-            path = render_section(grid, out / f"{name}.png", info=info, hot_spot_m=hot_spot_m,
-                                  hot_value_Pa=hot_value_Pa)
+            path = render_section(
+                grid, out / f"{name}.png", info=info, hot_spot_m=hot_spot_m, hot_value_Pa=hot_value_Pa
+            )
         else:
-            path = {"von_mises": render_von_mises, "section": render_section,
-                    "layers": render_layers}[name](grid, out / f"{name}.png", info=info)
+            path = {"von_mises": render_von_mises, "section": render_section, "layers": render_layers}[name](
+                grid, out / f"{name}.png", info=info
+            )
         if path is not None:
             written.append(Path(path))
     return written

@@ -4,17 +4,28 @@ Everything here reads the pipeline's ``results.json`` dict (see :mod:`ropefem.pi
 numbers the physics cannot support are shown flagged, not as plain results: a von Mises
 stress above the wire's yield strength is marked ``(> yield: linear elasticity not valid)``.
 """
+
 from __future__ import annotations
 
 import html
 import math
 import re
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from .io import atomic_path, write_text
 
-__all__ = ["answer_rows", "flag_groups", "summary_rows", "summary_table", "markdown_report", "html_report", "write_report", "plot_history"]
+__all__ = [
+    "answer_rows",
+    "flag_groups",
+    "summary_rows",
+    "summary_table",
+    "markdown_report",
+    "html_report",
+    "write_report",
+    "plot_history",
+]
 
 
 def _fmt(x: Any, scale: float = 1.0, digits: int = 4) -> str:
@@ -35,8 +46,13 @@ def _fatigue_scalars(fat: dict[str, Any] | None) -> list[tuple[str, str]]:
     if not fat:
         return []
     src = fat.get("summary", fat) if isinstance(fat.get("summary", None), dict) else fat
-    units = (("_Pa", "MPa", 1e6), ("_N", "kN", 1e3), ("_duty_cycles", "duty cycles", 1.0), ("_hours", "h", 1.0),
-             ("_cycles", "cycles", 1.0))
+    units = (
+        ("_Pa", "MPa", 1e6),
+        ("_N", "kN", 1e3),
+        ("_duty_cycles", "duty cycles", 1.0),
+        ("_hours", "h", 1.0),
+        ("_cycles", "cycles", 1.0),
+    )
     rows = []
     for k in sorted(src):
         v = src[k]
@@ -50,7 +66,7 @@ def _fatigue_scalars(fat: dict[str, Any] | None) -> list[tuple[str, str]]:
     return rows
 
 
-_FE_VIA_FATIGUE = re.compile(r"^FE at [-0-9.e+]+ N: where=(?P<where>.*?); quantity=(?P<q>.*?); reason=(?P<r>.*)$")
+_FE_VIA_FATIGUE = re.compile(r"^FE at [-0-9.e+]+ N: (?P<where>[^:]*?)(?: \(level [^)]*\))?: (?P<r>.*)$")
 _WIRE_PREFIX = re.compile(r"^(?P<where>wire_\d+_\d+): (?P<r>.*)$")
 _NUMBERS = re.compile(r"\[[-0-9.e+, ]+\]")
 
@@ -59,8 +75,11 @@ def _flag_parts(flag: Any) -> tuple[str, str, int | None]:
     """(kind, place, level) of one flag: the fatigue stage's copies of FE flags and per-wire
     messages fold onto the same kind as the originals."""
     if isinstance(flag, dict):
-        reason, where, level = str(flag.get("reason") or flag.get("quantity") or ""), str(flag.get("where") or
-                                                                                         flag.get("wire") or ""), None
+        reason, where, level = (
+            str(flag.get("reason") or flag.get("quantity") or ""),
+            str(flag.get("where") or flag.get("wire") or ""),
+            None,
+        )
         lv = flag.get("level")
         level = lv if isinstance(lv, int) else None
     else:
@@ -91,8 +110,15 @@ def flag_groups(results: dict[str, Any]) -> list[dict[str, Any]]:
             worst = max(valued, key=lambda w: valued[w])
         else:
             worst = max(places, key=lambda w: (places[w], w))
-        out.append({"kind": g["kind"], "n_places": len([w for w in places if w]) or len(places),
-                    "levels": sorted(g["levels"]), "worst": worst, "worst_value_Pa": valued.get(worst)})
+        out.append(
+            {
+                "kind": g["kind"],
+                "n_places": len([w for w in places if w]) or len(places),
+                "levels": sorted(g["levels"]),
+                "worst": worst,
+                "worst_value_Pa": valued.get(worst),
+            }
+        )
     return sorted(out, key=lambda g: (-g["n_places"], g["kind"]))
 
 
@@ -125,11 +151,19 @@ def answer_rows(results: dict[str, Any]) -> list[tuple[str, str]]:
         if gov and gov.get("wire") is not None:
             rows.append(("governing wire" + where, f"{gov['wire']} (layer {gov.get('layer')})"))
             life = gov.get("life_duty_cycles")
-            rows.append(("fatigue life", "infinite" if life is None else
-                         f"{_fmt(life)} duty cycles ({_fmt(gov.get('life_hours'))} h)"))
+            rows.append(
+                (
+                    "fatigue life",
+                    "infinite" if life is None else f"{_fmt(life)} duty cycles ({_fmt(gov.get('life_hours'))} h)",
+                )
+            )
             target = fat.get("target_duty_cycles")
-            rows.append(("min safety factor" + (f" at {_fmt(target)} duty cycles" if target else ""),
-                         _fmt(gov.get("min_safety_factor"))))
+            rows.append(
+                (
+                    "min safety factor" + (f" at {_fmt(target)} duty cycles" if target else ""),
+                    _fmt(gov.get("min_safety_factor")),
+                )
+            )
         else:
             rows.append(("governing wire" + where, "none reported (see validity)"))
     levels = results.get("levels") or []
@@ -188,9 +222,16 @@ def flag_lines(results: dict[str, Any]) -> list[str]:
 
 
 def _layer_rows(results: dict[str, Any]) -> list[list[str]]:
-    return [[str(r["layer"]), str(r["n_wires"]), _fmt(r["mean_axial_force_N"], 1e3),
-             _fmt(r["max_von_mises_Pa"], 1e6), _fmt(r["max_principal_Pa"], 1e6)]
-            for r in results.get("layers") or []]
+    return [
+        [
+            str(r["layer"]),
+            str(r["n_wires"]),
+            _fmt(r["mean_axial_force_N"], 1e3),
+            _fmt(r["max_von_mises_Pa"], 1e6),
+            _fmt(r["max_principal_Pa"], 1e6),
+        ]
+        for r in results.get("layers") or []
+    ]
 
 
 _LAYER_HEAD = ["layer", "wires", "mean wire force (kN)", "max von Mises (MPa)", "max principal (MPa)"]
@@ -234,21 +275,44 @@ _CAPTIONS = {
 
 
 def markdown_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
-    parts = [f"# ropefem report: {results['case']['name']}", "",
-             _md_table(["quantity", "value"], [list(r) for r in summary_rows(results, yield_Pa)]), ""]
+    parts = [
+        f"# ropefem report: {results['case']['name']}",
+        "",
+        _md_table(["quantity", "value"], [list(r) for r in summary_rows(results, yield_Pa)]),
+        "",
+    ]
     layers = _layer_rows(results)
     if layers:
         parts += ["## Per layer (top load level)", "", _md_table(_LAYER_HEAD, layers), ""]
     levels = results.get("levels") or []
     if levels:
-        parts += ["## Load levels", "", _md_table(
-            ["level", "axial force (kN)", "converged", "Newton its", "max von Mises (MPa)", "folder"],
-            [[str(i), _fmt(lv["axial_force_N"], 1e3), _fmt(lv.get("converged")), _fmt(lv.get("newton_iterations")),
-              _fmt(lv.get("max_von_mises_Pa"), 1e6), f"`{lv['dir']}`"] for i, lv in enumerate(levels)]), ""]
+        parts += [
+            "## Load levels",
+            "",
+            _md_table(
+                ["level", "axial force (kN)", "converged", "Newton its", "max von Mises (MPa)", "folder"],
+                [
+                    [
+                        str(i),
+                        _fmt(lv["axial_force_N"], 1e3),
+                        _fmt(lv.get("converged")),
+                        _fmt(lv.get("newton_iterations")),
+                        _fmt(lv.get("max_von_mises_Pa"), 1e6),
+                        f"`{lv['dir']}`",
+                    ]
+                    for i, lv in enumerate(levels)
+                ],
+            ),
+            "",
+        ]
     lines = flag_lines(results)
     if lines:
-        parts += ["## Flags (results where the model's assumptions do not hold)", "",
-                  "Grouped by kind; every flag, with its place and level, is in `results.json`.", ""]
+        parts += [
+            "## Flags (results where the model's assumptions do not hold)",
+            "",
+            "Grouped by kind; every flag, with its place and level, is in `results.json`.",
+            "",
+        ]
         parts += [f"- {ln}" for ln in lines] + [""]
     figs = results.get("figures") or []
     if figs:
@@ -256,8 +320,12 @@ def markdown_report(results: dict[str, Any], yield_Pa: float | None = None) -> s
         for f in figs:
             cap = _CAPTIONS.get(Path(f).name, Path(f).stem.replace("_", " "))
             parts += [f"![{cap}]({f})", "", f"*{cap}*", ""]
-    parts += ["Files: `results.json` (deterministic summary), `timings.json`, `mesh/`, `solve/level_NN/`"
-              + (", `dynamics/`, `fatigue/`" if results.get("fatigue") is not None else "") + ".", ""]
+    parts += [
+        "Files: `results.json` (deterministic summary), `timings.json`, `mesh/`, `solve/level_NN/`"
+        + (", `dynamics/`, `fatigue/`" if results.get("fatigue") is not None else "")
+        + ".",
+        "",
+    ]
     return "\n".join(parts)
 
 
@@ -269,8 +337,10 @@ def html_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
         b = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
         return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
 
-    body = [f"<h1>ropefem report: {esc(str(results['case']['name']))}</h1>",
-            table(["quantity", "value"], summary_rows(results, yield_Pa))]
+    body = [
+        f"<h1>ropefem report: {esc(str(results['case']['name']))}</h1>",
+        table(["quantity", "value"], summary_rows(results, yield_Pa)),
+    ]
     layers = _layer_rows(results)
     if layers:
         body += ["<h2>Per layer (top load level)</h2>", table(_LAYER_HEAD, layers)]
@@ -279,18 +349,25 @@ def html_report(results: dict[str, Any], yield_Pa: float | None = None) -> str:
         body.append("<h2>Flags</h2><ul>" + "".join(f"<li>{esc(ln)}</li>" for ln in lines) + "</ul>")
     for f in results.get("figures") or []:
         cap = _CAPTIONS.get(Path(f).name, Path(f).stem.replace("_", " "))
-        body.append(f'<figure><img src="{esc(f)}" alt="{esc(cap)}" width="900">'
-                    f"<figcaption>{esc(cap)}</figcaption></figure>")
-    style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto}"
-             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
-             "text-align:left}figure{margin:1.5em 0}")
-    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ropefem "
-            f"{esc(str(results['case']['name']))}</title><style>{style}</style></head><body>\n"
-            + "\n".join(body) + "\n</body></html>\n")
+        body.append(
+            f'<figure><img src="{esc(f)}" alt="{esc(cap)}" width="900"><figcaption>{esc(cap)}</figcaption></figure>'
+        )
+    style = (
+        "body{font-family:sans-serif;max-width:1000px;margin:2em auto}"
+        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+        "text-align:left}figure{margin:1.5em 0}"
+    )
+    return (
+        f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>ropefem '
+        f"{esc(str(results['case']['name']))}</title><style>{style}</style></head><body>\n"
+        + "\n".join(body)
+        + "\n</body></html>\n"
+    )
 
 
-def write_report(out_dir: str | Path, results: dict[str, Any], timings: dict[str, Any] | None = None,
-                 yield_Pa: float | None = None) -> list[Path]:
+def write_report(
+    out_dir: str | Path, results: dict[str, Any], timings: dict[str, Any] | None = None, yield_Pa: float | None = None
+) -> list[Path]:
     """Write ``report.md`` and ``report.html`` into ``out_dir``."""
     out = Path(out_dir)
     md = markdown_report(results, yield_Pa)

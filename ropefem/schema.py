@@ -8,16 +8,28 @@ allowed range, so the CLI can print it and exit with code 2.
 The same specs generate the case-file reference in the README (``ropefem spec``), so the
 documentation cannot drift from what the loader accepts.
 """
+
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 __all__ = [
-    "CaseError", "REQUIRED", "Num", "Int", "Str", "Name", "Bool", "Section", "Table", "NumList",
-    "validate", "reference_rows",
+    "CaseError",
+    "REQUIRED",
+    "Num",
+    "Int",
+    "Str",
+    "Name",
+    "Bool",
+    "Section",
+    "Table",
+    "NumList",
+    "validate",
+    "reference_rows",
 ]
 
 
@@ -73,8 +85,12 @@ class Num:
         value = float(value)
         if not math.isfinite(value):
             raise CaseError(path, value, self.allowed(), "non-finite number")
-        bad = ((self.gt is not None and not value > self.gt) or (self.ge is not None and not value >= self.ge)
-               or (self.lt is not None and not value < self.lt) or (self.le is not None and not value <= self.le))
+        bad = (
+            (self.gt is not None and not value > self.gt)
+            or (self.ge is not None and not value >= self.ge)
+            or (self.lt is not None and not value < self.lt)
+            or (self.le is not None and not value <= self.le)
+        )
         if bad:
             raise CaseError(path, value, self.allowed(), "out of range")
         return value
@@ -86,7 +102,7 @@ class Int(Num):
 
     unit: str = ""
 
-    def check(self, value: Any, path: str) -> int:  # type: ignore[override]
+    def check(self, value: Any, path: str) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise CaseError(path, value, self.allowed(), f"expected an integer, got {type(value).__name__}")
         super().check(value, path)

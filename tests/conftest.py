@@ -1,5 +1,6 @@
 """Test-wide settings: no display, one BLAS thread (tests run beside each other on 2 cores);
 the ``fakes`` fixture (the pipeline with the stand-in stages of ``pipeline_fakes``)."""
+
 import os
 
 import pytest

@@ -10,6 +10,7 @@ Knobs (environment, so they reach dask worker processes):
   a solve at exactly 666 N always kills its process (a case that crashes every retry);
 * a solve at exactly 777 N raises (a diverging solver).
 """
+
 from __future__ import annotations
 
 import json
@@ -34,8 +35,13 @@ def load_machine_case(path) -> dict:
 def simulate(machine: dict, progress: bool = True) -> LoadHistory:
     t = np.linspace(0.0, 60.0, 121)
     drag = 5e5 + 4e5 * np.sin(2 * np.pi * t / 60.0) ** 2
-    return LoadHistory(t_s=t, phase=np.array(["dig"] * len(t), dtype=object), drag_tension_N=drag,
-                       hoist_tension_N=0.8 * drag, meta={"machine": machine["name"]})
+    return LoadHistory(
+        t_s=t,
+        phase=np.array(["dig"] * len(t), dtype=object),
+        drag_tension_N=drag,
+        hoist_tension_N=0.8 * drag,
+        meta={"machine": machine["name"]},
+    )
 
 
 def _grid(case: dict):
@@ -55,9 +61,14 @@ def _grid(case: dict):
             specs.append((li, k, r_lay * np.cos(ang), r_lay * np.sin(ang), r))
         r_lay += r
     for wid, (layer, k, x, y, r) in enumerate(specs):
-        cyl = pv.CylinderStructured(radius=np.linspace(0.2 * r, r * 0.98, 2), height=length,
-                                    center=(x, y, length / 2), direction=(0, 0, 1),
-                                    theta_resolution=12, z_resolution=6)
+        cyl = pv.CylinderStructured(
+            radius=np.linspace(0.2 * r, r * 0.98, 2),
+            height=length,
+            center=(x, y, length / 2),
+            direction=(0, 0, 1),
+            theta_resolution=12,
+            z_resolution=6,
+        )
         ug = cyl.cast_to_unstructured_grid().triangulate()
         ug.cell_data["wire_id"] = np.full(ug.n_cells, wid, dtype=np.int32)
         ug.cell_data["layer_id"] = np.full(ug.n_cells, layer, dtype=np.int32)
@@ -78,12 +89,18 @@ class FakeMesh:
     def __init__(self, case: dict, cache_dir: Path | None):
         self.grid, specs = _grid(case)
         self.msh_path = Path(cache_dir or ".") / "fake.msh"
-        self.info = {"n_wires": len(specs), "n_nodes": int(self.grid.n_points),
-                     "n_elements": int(self.grid.n_cells), "time_s": time.perf_counter(),
-                     "wires": [{"id": i, "layer": s[0], "name": f"wire_{s[0]}_{s[1]}"} for i, s in enumerate(specs)],
-                     "placement": dict(case["placement"]),
-                     "ends": {"end0": {"point_m": [0, 0, 0], "axis": [0, 0, -1]},
-                              "end1": {"point_m": [0, 0, self.grid.bounds[5]], "axis": [0, 0, 1]}}}
+        self.info = {
+            "n_wires": len(specs),
+            "n_nodes": int(self.grid.n_points),
+            "n_elements": int(self.grid.n_cells),
+            "time_s": time.perf_counter(),
+            "wires": [{"id": i, "layer": s[0], "name": f"wire_{s[0]}_{s[1]}"} for i, s in enumerate(specs)],
+            "placement": dict(case["placement"]),
+            "ends": {
+                "end0": {"point_m": [0, 0, 0], "axis": [0, 0, -1]},
+                "end1": {"point_m": [0, 0, self.grid.bounds[5]], "axis": [0, 0, 1]},
+            },
+        }
 
     def write(self, out_dir: Path) -> None:
         out_dir = Path(out_dir)
@@ -97,13 +114,17 @@ def build_mesh(case: dict, cache_dir: Path | None = None, progress: bool = True)
     """Caches like the geometry stage: ``<cache_dir>/meshes/<key>/``; a build is logged."""
     from ropefem.cache import content_hash
 
-    folder = Path(cache_dir or ".") / "meshes" / content_hash("fake-mesh", {k: case[k] for k in ("strand", "placement", "mesh")})
+    folder = (
+        Path(cache_dir or ".")
+        / "meshes"
+        / content_hash("fake-mesh", {k: case[k] for k in ("strand", "placement", "mesh")})
+    )
     if not (folder / "mesh.json").is_file():
         log = os.environ.get("ROPEFEM_FAKE_DIR")
         if log:
             with open(Path(log) / "meshes.log", "a") as fh:
                 fh.write(f"{os.getpid()}\n")
-        time.sleep(0.3)   # long enough for a second worker to come asking for the same mesh
+        time.sleep(0.3)  # long enough for a second worker to come asking for the same mesh
         FakeMesh(case, cache_dir).write(folder)
     return FakeMesh(case, cache_dir)
 
@@ -120,27 +141,43 @@ class FakeSolution:
         g.point_data["contact_pressure_Pa"] = np.abs(sigma * 0.3 * np.cos(30 * z))
         self.grid = g
         self.results = {
-            "dofs": int(3 * g.n_points), "newton_iterations": 3, "converged": True,
-            "applied_axial_force_N": force, "reaction_force_N": -force, "axial_strain": sigma / 2e11,
-            "end_torque_Nm": 0.0, "time_s": {"solve": time.perf_counter()},
-            "wires": [{"id": w["id"], "name": w["name"], "layer": w["layer"], "axial_force_N": force / len(wires),
-                       "max_von_mises_Pa": sigma * (1 + 0.05 * w["layer"]) * 1.3, "max_principal_Pa": sigma,
-                       "location_m": [0.0, 0.0, 0.01]} for w in wires],
-            "contact_pairs": [], "flags": ["yield exceeded"] if sigma * 1.3 > case["material"]["yield_strength_Pa"] else [],
+            "dofs": int(3 * g.n_points),
+            "newton_iterations": 3,
+            "converged": True,
+            "applied_axial_force_N": force,
+            "reaction_force_N": -force,
+            "axial_strain": sigma / 2e11,
+            "end_torque_Nm": 0.0,
+            "time_s": {"solve": time.perf_counter()},
+            "wires": [
+                {
+                    "id": w["id"],
+                    "name": w["name"],
+                    "layer": w["layer"],
+                    "axial_force_N": force / len(wires),
+                    "max_von_mises_Pa": sigma * (1 + 0.05 * w["layer"]) * 1.3,
+                    "max_principal_Pa": sigma,
+                    "location_m": [0.0, 0.0, 0.01],
+                }
+                for w in wires
+            ],
+            "contact_pairs": [],
+            "flags": ["yield exceeded"] if sigma * 1.3 > case["material"]["yield_strength_Pa"] else [],
         }
         self.timings = {"solve": 0.01}
 
     def write(self, out_dir: Path) -> None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(out_dir / "solution.vtu") as tmp:   # meshio, as the FE stage writes it
+        with atomic_path(out_dir / "solution.vtu") as tmp:  # meshio, as the FE stage writes it
             _save(self.grid, tmp)
         write_json(out_dir / "results.json", {k: v for k, v in self.results.items() if k != "time_s"})
         write_json(out_dir / "timings.json", self.timings)
 
 
-def solve_case(case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True,
-               warm: dict | None = None) -> FakeSolution:
+def solve_case(
+    case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True, warm: dict | None = None
+) -> FakeSolution:
     force = float(axial_force_N if axial_force_N is not None else case["load"]["axial_force_N"])
     fake_dir = os.environ.get("ROPEFEM_FAKE_DIR")
     if fake_dir:
@@ -174,9 +211,16 @@ class FakeReport:
 
 def assess(case: dict, history: LoadHistory, solutions: dict, progress: bool = True) -> FakeReport:
     levels = sorted(solutions)
-    return FakeReport({"levels_N": levels, "summary": {"min_safety_factor": 1.5, "life_cycles": 1.0e5},
-                       "flags": [], "time_s": 1.0})
+    return FakeReport(
+        {"levels_N": levels, "summary": {"min_safety_factor": 1.5, "life_cycles": 1.0e5}, "flags": [], "time_s": 1.0}
+    )
 
 
-STAGES = {"load_machine_case": load_machine_case, "simulate": simulate, "build_mesh": build_mesh, "solve_case": solve_case,
-          "load_levels": load_levels, "assess": assess}
+STAGES = {
+    "load_machine_case": load_machine_case,
+    "simulate": simulate,
+    "build_mesh": build_mesh,
+    "solve_case": solve_case,
+    "load_levels": load_levels,
+    "assess": assess,
+}

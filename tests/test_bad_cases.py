@@ -21,6 +21,7 @@ folder is the working directory; ``$HOME`` is ``sandbox/home``), the cache is ``
 is compared entry by entry (kind, mode, size, mtime, content) before and after the run.  The CLI
 runs in-process for speed; two files also go through a real subprocess.
 """
+
 from __future__ import annotations
 
 import os
@@ -31,10 +32,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_output_safety import snapshot
 
 from ropefem.case import tomllib
 from ropefem.cli import main
-from test_output_safety import snapshot
 
 CORPUS = Path(__file__).parent / "data" / "bad_cases"
 FILES = sorted(CORPUS.glob("*.toml"))
@@ -63,7 +64,7 @@ def _prepare(path: Path, tmp_path: Path, monkeypatch) -> tuple[Path, list[str], 
     """The sandbox and the argv of one corpus file."""
     h = _headers(path)
     home = tmp_path / "sandbox" / "home"
-    shutil.copytree(CORPUS.parent, home / "data", symlinks=True)   # the corpus refers to ../pipeline
+    shutil.copytree(CORPUS.parent, home / "data", symlinks=True)  # the corpus refers to ../pipeline
     proj = home / "data" / CORPUS.name
     monkeypatch.setenv("HOME", str(home))
     monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / "sandbox" / "cache"))
@@ -129,8 +130,9 @@ def test_bad_case_subprocess(name: str, tmp_path: Path, monkeypatch):
     path = CORPUS / name
     sandbox, argv, h = _prepare(path, tmp_path, monkeypatch)
     before = snapshot(sandbox)
-    proc = subprocess.run([sys.executable, "-m", "ropefem", *argv], capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ))
+    proc = subprocess.run(
+        [sys.executable, "-m", "ropefem", *argv], capture_output=True, text=True, timeout=120, env=dict(os.environ)
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: " + h["expect"]), proc.stderr

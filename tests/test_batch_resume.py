@@ -4,6 +4,7 @@ The batch machinery runs with the stand-in stages of ``pipeline_fakes`` (each so
 mesh build logs a line, so the tests can count work); the real stages are exercised by
 ``tests/test_pipeline_run.py::test_real_stages_deterministic``.
 """
+
 from __future__ import annotations
 
 import collections
@@ -27,8 +28,10 @@ TINY = TESTS / "data" / "pipeline" / "tiny.toml"
 
 def _batch_file(tmp_path: Path, forces, extra: str = "", name: str = "b") -> Path:
     path = tmp_path / f"{name}.toml"
-    path.write_text(f'name = "{name}"\nbase_case = "{TINY}"\nstages = "solve"\nretries = 1\n{extra}\n'
-                    f'[sweep]\n"load.axial_force_N" = {list(map(float, forces))}\n')
+    path.write_text(
+        f'name = "{name}"\nbase_case = "{TINY}"\nstages = "solve"\nretries = 1\n{extra}\n'
+        f'[sweep]\n"load.axial_force_N" = {list(map(float, forces))}\n'
+    )
     return path
 
 
@@ -36,9 +39,13 @@ def _batch_file(tmp_path: Path, forces, extra: str = "", name: str = "b") -> Pat
 def fakes(tmp_path, monkeypatch):
     fake_dir = tmp_path / "fake"
     fake_dir.mkdir()
-    env = {"ROPEFEM_STAGES": "pipeline_fakes", "ROPEFEM_FAKE_DIR": str(fake_dir),
-           "ROPEFEM_CACHE": str(tmp_path / "cache"), "ROPEFEM_QUIET": "1",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    env = {
+        "ROPEFEM_STAGES": "pipeline_fakes",
+        "ROPEFEM_FAKE_DIR": str(fake_dir),
+        "ROPEFEM_CACHE": str(tmp_path / "cache"),
+        "ROPEFEM_QUIET": "1",
+        "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+    }
     for k, v in env.items():
         monkeypatch.setenv(k, v)
     return fake_dir
@@ -55,8 +62,10 @@ def _starts(out: Path) -> collections.Counter:
 
 def test_expansion_is_a_cartesian_product(tmp_path):
     path = tmp_path / "x.toml"
-    path.write_text(f'name = "x"\nbase_case = "{TINY}"\n[sweep]\n"load.axial_force_N" = [1.0, 2.0, 3.0]\n'
-                    '"strand.layers[0].lay_length_m" = [0.06, 0.07]\n')
+    path.write_text(
+        f'name = "x"\nbase_case = "{TINY}"\n[sweep]\n"load.axial_force_N" = [1.0, 2.0, 3.0]\n'
+        '"strand.layers[0].lay_length_m" = [0.06, 0.07]\n'
+    )
     batch = load_batch(path)
     assert len(batch.cases) == 6 and len(set(batch.ids)) == 6
     assert batch.params[1] == {"load.axial_force_N": 1.0, "strand.layers[0].lay_length_m": 0.07}
@@ -85,7 +94,7 @@ def test_dask_equals_serial_and_crashes_are_retried_then_reported(fakes, tmp_pat
     out = tmp_path / "dask"
     rc = main(["batch", str(batch), "--out", str(out), "--workers", "2", "--quiet"])
     printed = capsys.readouterr().out
-    assert rc == 1                                              # a case failed: reported, not hidden
+    assert rc == 1  # a case failed: reported, not hidden
     assert "3 done" in printed and "1 failed" in printed
     b = load_batch(batch)
     failed = [r for r in read_manifest(out) if r["event"] == "failed"]
@@ -108,8 +117,9 @@ def test_dask_equals_serial_and_crashes_are_retried_then_reported(fakes, tmp_pat
     batch2 = _batch_file(tmp_path, [1000.0, 2000.0, 13131.0], name="b2")
     assert main(["batch", str(batch2), "--out", str(serial), "--workers", "0", "--quiet"]) == 0
     for cid in b.ids[:3]:
-        assert (serial / "cases" / cid / "results.json").read_bytes() == \
-               (out / "cases" / cid / "results.json").read_bytes()
+        assert (serial / "cases" / cid / "results.json").read_bytes() == (
+            out / "cases" / cid / "results.json"
+        ).read_bytes()
     # a re-run retries only the failed case (and it fails again, still reported)
     before = _starts(out)
     assert main(["batch", str(batch), "--out", str(out), "--workers", "1", "--quiet"]) == 1
@@ -126,8 +136,7 @@ def test_kill_and_resume(fakes, tmp_path):
     out = tmp_path / "out"
     env = dict(os.environ, ROPEFEM_FAKE_SLEEP="0.7")
     cmd = [sys.executable, "-m", "ropefem", "batch", str(batch), "--out", str(out), "--workers", "2", "--quiet"]
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline:
@@ -139,7 +148,7 @@ def test_kill_and_resume(fakes, tmp_path):
         else:
             pytest.fail("no case finished within 120 s")
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)          # the client, its local cluster and workers
+        os.killpg(proc.pid, signal.SIGKILL)  # the client, its local cluster and workers
         proc.wait(timeout=30)
     b = load_batch(batch)
     finished = [cid for cid in b.ids if (out / "cases" / cid / "results.json").is_file()]
@@ -153,13 +162,14 @@ def test_kill_and_resume(fakes, tmp_path):
         assert (out / "cases" / cid / "results.json").read_bytes() == first[cid]
     assert all((out / "cases" / cid / "results.json").is_file() for cid in b.ids)
     assert sorted(set(_solve_log(fakes))) == forces
-    assert not [p for p in (out / "cases").iterdir() if p.name.startswith(".")]   # no half-built folders
+    assert not [p for p in (out / "cases").iterdir() if p.name.startswith(".")]  # no half-built folders
     # an independent serial run of the same sweep gives byte-identical results
     ref = tmp_path / "ref"
     assert main(["batch", str(batch), "--out", str(ref), "--workers", "0", "--quiet"]) == 0
     for cid in b.ids:
-        assert (ref / "cases" / cid / "results.json").read_bytes() == \
-               (out / "cases" / cid / "results.json").read_bytes()
+        assert (ref / "cases" / cid / "results.json").read_bytes() == (
+            out / "cases" / cid / "results.json"
+        ).read_bytes()
 
 
 @pytest.mark.parametrize("name", ["batch-dd.toml", "batch-loads.toml"])
@@ -172,9 +182,11 @@ def test_order_round_robin_over_meshes(tmp_path):
     """Cases are handed out one mesh at a time, so the first cases build different meshes in
     parallel; within a mesh the expansion order is kept."""
     path = tmp_path / "o.toml"
-    path.write_text(f'name = "o"\nbase_case = "{TINY}"\n[sweep]\n"strand.layers[0].lay_length_m" = [0.06, 0.07]\n'
-                    '"load.axial_force_N" = [1.0, 2.0, 3.0]\n')
-    batch = load_batch(path)   # expansion: (L0, F1) (L0, F2) (L0, F3) (L1, F1) ...
+    path.write_text(
+        f'name = "o"\nbase_case = "{TINY}"\n[sweep]\n"strand.layers[0].lay_length_m" = [0.06, 0.07]\n'
+        '"load.axial_force_N" = [1.0, 2.0, 3.0]\n'
+    )
+    batch = load_batch(path)  # expansion: (L0, F1) (L0, F2) (L0, F3) (L1, F1) ...
     assert _order(batch, range(6)) == [0, 3, 1, 4, 2, 5]
     assert _order(batch, [1, 2, 5]) == [1, 5, 2]
 
@@ -189,15 +201,17 @@ def test_worker_environ_keeps_user_tunables():
 def test_prebuild_builds_each_mesh_once_in_subprocesses(fakes, tmp_path):
     """Two meshes (two lay lengths) x two loads: two builds, in two processes other than this one."""
     path = tmp_path / "m.toml"
-    path.write_text(f'name = "m"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n'
-                    '"strand.layers[0].lay_length_m" = [0.06, 0.07]\n"load.axial_force_N" = [1.0, 2.0]\n')
+    path.write_text(
+        f'name = "m"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n'
+        '"strand.layers[0].lay_length_m" = [0.06, 0.07]\n"load.axial_force_N" = [1.0, 2.0]\n'
+    )
     batch = load_batch(path)
     cache = tmp_path / "cache"
     _prebuild(batch, _order(batch, range(4)), cache, 2, dict(os.environ), False)
     pids = (fakes / "meshes.log").read_text().split()
     assert len(pids) == 2 and str(os.getpid()) not in pids
     assert len([p for p in (cache / "meshes").iterdir() if not p.name.startswith(".")]) == 2
-    _prebuild(batch, range(4), cache, 2, dict(os.environ), False)       # all cached: nothing built
+    _prebuild(batch, range(4), cache, 2, dict(os.environ), False)  # all cached: nothing built
     assert len((fakes / "meshes.log").read_text().split()) == 2
 
 
@@ -208,20 +222,31 @@ def test_kill_between_publishing_a_case_and_its_accounting(fakes, tmp_path):
 
     b = load_batch(_batch_file(tmp_path, [1000.0]))
     out = tmp_path / "out"
-    task = {"id": b.ids[0], "case": b.cases[0], "out_root": str(out), "cache_dir": str(tmp_path / "cache"),
-            "stages": "solve", "render": False}
+    task = {
+        "id": b.ids[0],
+        "case": b.cases[0],
+        "out_root": str(out),
+        "cache_dir": str(tmp_path / "cache"),
+        "stages": "solve",
+        "render": False,
+    }
     from ropefem.folders import claim_batch_folder
 
     claim_batch_folder(out, "b")
-    code = ("import sys, json; from ropefem.batch import execute_case; "
-            "execute_case(json.loads(sys.stdin.read()))")
-    proc = subprocess.run([sys.executable, "-c", code], input=json.dumps(task), text=True, capture_output=True,
-                          env=dict(os.environ, ROPEFEM_FAULT="batch:after-publish"), timeout=120)
+    code = "import sys, json; from ropefem.batch import execute_case; execute_case(json.loads(sys.stdin.read()))"
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        input=json.dumps(task),
+        text=True,
+        capture_output=True,
+        env=dict(os.environ, ROPEFEM_FAULT="batch:after-publish"),
+        timeout=120,
+    )
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     assert (out / "cases" / b.ids[0] / "results.json").is_file()
     assert not (out / ".accounting" / f"{b.ids[0]}.json").exists()
     killed_pid = [r["pid"] for r in read_manifest(out) if r["event"] == "start"]
     rec = execute_case(task)
     assert rec["recovered"] is True and rec["skipped"] is False and rec["pid"] == killed_pid[0]
-    assert execute_case(task) == rec                      # stored: a later re-run reports the same
+    assert execute_case(task) == rec  # stored: a later re-run reports the same
     assert _solve_log(fakes) == [1000.0] and _starts(out)[b.ids[0]] == 1

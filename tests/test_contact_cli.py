@@ -1,5 +1,6 @@
 """``ropefem solve``: validation before output, files written, results.json byte-identical run to run,
 invalid friction inputs refused, and a conservation check on the output."""
+
 import json
 import os
 import subprocess
@@ -15,14 +16,14 @@ CASE = TINY_1X6_TOML
 
 
 def _run(args, cwd, env):
-    return subprocess.run([sys.executable, "-m", "ropefem", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "ropefem", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600
+    )
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory):
-    e = dict(os.environ, ROPEFEM_CACHE=str(tmp_path_factory.mktemp("cache")), ROPEFEM_QUIET="1",
-             OMP_NUM_THREADS="1")
+    e = dict(os.environ, ROPEFEM_CACHE=str(tmp_path_factory.mktemp("cache")), ROPEFEM_QUIET="1", OMP_NUM_THREADS="1")
     return e
 
 
@@ -38,14 +39,26 @@ def test_solve_cli_outputs_and_determinism(tmp_path, env):
     a = (tmp_path / "a" / "results.json").read_bytes()
     assert a == (tmp_path / "b" / "results.json").read_bytes()
     res = json.loads(a)
-    for key in ("dofs", "newton_iterations", "converged", "applied_axial_force_N", "reaction_force_N",
-                "axial_strain", "end_torque_Nm", "wires", "contact_pairs", "flags"):
+    for key in (
+        "dofs",
+        "newton_iterations",
+        "converged",
+        "applied_axial_force_N",
+        "reaction_force_N",
+        "axial_strain",
+        "end_torque_Nm",
+        "wires",
+        "contact_pairs",
+        "flags",
+    ):
         assert key in res
     assert res["converged"]
     # the plate reaction equals the applied force (force control), the wire section forces add up to it (1 %)
     assert res["reaction_force_N"] == pytest.approx(20000.0, rel=1e-9)
     assert sum(w["axial_force_N"] for w in res["wires"]) == pytest.approx(20000.0, rel=0.01)
-    assert {"id", "name", "layer", "axial_force_N", "max_von_mises_Pa", "max_principal_Pa", "location_m"} <= set(res["wires"][0])
+    assert {"id", "name", "layer", "axial_force_N", "max_von_mises_Pa", "max_principal_Pa", "location_m"} <= set(
+        res["wires"][0]
+    )
     assert {"pair", "line_load_N_per_m", "peak_pressure_Pa", "hertz_peak_pressure_Pa"} <= set(res["contact_pairs"][0])
 
 

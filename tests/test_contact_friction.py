@@ -20,6 +20,7 @@ References and tolerances (each test states its own):
   (b/R)/mu, so the test runs mu = 0.25 at b/R = 1/20 (bias <= 0.2 mu p); measured at mu = 0.12 on
   the same mesh: c/b = 0.662 (Cattaneo 0.707) and the stick zone shifted by 0.1 b.
 """
+
 import numpy as np
 import pytest
 
@@ -30,21 +31,22 @@ from ropefem.fem.newton import solve_contact
 from ropefem.fem.solvers import get_solver
 from ropefem.fem.testing import TINY_1X6_TOML
 
-A = 1e-3        # block edge (m)
-MU = 0.12       # seed's wire-wire value
-MU_C = 0.25     # seed's wire-sheave value (Cattaneo test; see the module docstring for mu = 0.12)
+A = 1e-3  # block edge (m)
+MU = 0.12  # seed's wire-wire value
+MU_C = 0.25  # seed's wire-sheave value (Cattaneo test; see the module docstring for mu = 0.12)
 
 
 def test_full_slip_tangential_reaction_is_mu_N():
     b = block_on_plane(0.3, edge_m=A)
-    N = 100e6 * A * A                                  # 100 MPa mean pressure
+    N = 100e6 * A * A  # 100 MPa mean pressure
     fr = build_friction(b["op"], MU)
-    assert np.all(fr.eps_t == b["op"].eps)             # default: eps_T = eps_N (= 10 E / h)
+    assert np.all(fr.eps_t == b["op"].eps)  # default: eps_T = eps_N (= 10 E / h)
     # press, then drag the plate 2 um (>> the stick range mu p / eps_T ~ 1.5 nm and the shear
     # deformation ~ 0.16 um) in three increments
     path = [(1.0, {"press": N, "drag": 0.0})] + [(1.0, {"press": N, "drag": v}) for v in (0.5e-6, 1e-6, 2e-6)]
-    res = solve_frictional(b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "displacement"),
-                           path=path, rtol=1e-10)
+    res = solve_frictional(
+        b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "displacement"), path=path, rtol=1e-10
+    )
     assert res.converged and all(i["iterations"] <= 15 for i in res.increments)
     pressed = res.pressure > 0
     assert pressed.all() and np.all(res.status[pressed] == SLIP)
@@ -60,8 +62,9 @@ def test_stick_below_mu_N_has_no_slip_and_the_bonded_response():
     Q = 0.3 * MU * N
     fr = build_friction(b["op"], MU)
     path = [(1.0, {"press": N, "drag": 0.0}), (1.0, {"press": N, "drag": Q})]
-    res = solve_frictional(b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "force"), path=path,
-                           rtol=1e-10)
+    res = solve_frictional(
+        b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "force"), path=path, rtol=1e-10
+    )
     assert res.converged
     pressed = res.pressure > 0
     assert pressed.all() and np.all(res.status == STICK)
@@ -73,17 +76,30 @@ def test_stick_below_mu_N_has_no_slip_and_the_bonded_response():
     assert res.reactions["drag"] == pytest.approx(Q, rel=1e-9)
     # the same block bonded to the base (all bottom DOFs held): the no-slip limit
     none = assemble_operator([], b["basis"].N)
-    bonded = solve_frictional(b["K"], np.zeros(b["basis"].N), none, build_friction(none, MU),
-                              block_controls(b, "force", fixed=np.concatenate([b["top"], b["bot"]])),
-                              path=[(1.0, {"press": N, "drag": Q})], rtol=1e-12)
+    bonded = solve_frictional(
+        b["K"],
+        np.zeros(b["basis"].N),
+        none,
+        build_friction(none, MU),
+        block_controls(b, "force", fixed=np.concatenate([b["top"], b["bot"]])),
+        path=[(1.0, {"press": N, "drag": Q})],
+        rtol=1e-12,
+    )
     u_b, u_s = bonded.amplitudes["drag"], res.amplitudes["drag"]
     # the penalty interface adds compliance (u_s > u_b: 4.8 % with the default factor 10, mostly
     # the normal penalty letting the base rock under the moment Q H); it vanishes like
     # 1 / penalty: with 10x stiffer penalties (normal and tangential) the excess drops tenfold
     # (20 %) and the drag displacement is the bonded one within 1 %
     b100 = block_on_plane(0.0, edge_m=A, penalty_factor=100.0)
-    res100 = solve_frictional(b100["K"], np.zeros(b100["basis"].N), b100["op"], build_friction(b100["op"], MU),
-                              block_controls(b100, "force"), path=path, rtol=1e-10)
+    res100 = solve_frictional(
+        b100["K"],
+        np.zeros(b100["basis"].N),
+        b100["op"],
+        build_friction(b100["op"], MU),
+        block_controls(b100, "force"),
+        path=path,
+        rtol=1e-10,
+    )
     u_s100 = res100.amplitudes["drag"]
     assert res100.converged and np.all(res100.status == STICK)
     assert u_b < u_s100 < u_s
@@ -113,6 +129,7 @@ def test_mu_per_pair_kind():
 
 # ------------------------------------------------------------------ Cattaneo-Mindlin
 
+
 @pytest.fixture(scope="module")
 def cattaneo():
     return cattaneo_cylinders(MU_C, ratio=0.5, R_m=4e-3, b_m=0.2e-3, elements_per_b=8)
@@ -126,7 +143,7 @@ def test_cattaneo_mindlin_stick_zone(cattaneo):
     assert res.increments[0]["slip"] == 0
     p, w, x, tx, b_fe = res.pressure, op.w, s["x"], s["tx"], s["b_fe"]
     on = p > 0
-    assert b_fe == pytest.approx(0.2e-3, rel=0.05)                   # Hertz (P1 here)
+    assert b_fe == pytest.approx(0.2e-3, rel=0.05)  # Hertz (P1 here)
     # equilibrium: the tangential tractions carry Q (0.5 %: the normals tilt by up to b/R = 5 %,
     # the pressure's x components cancel by symmetry only to the mesh's asymmetry)
     assert s["Q_fe"] == pytest.approx(s["Q"], rel=5e-3)
@@ -138,7 +155,7 @@ def test_cattaneo_mindlin_stick_zone(cattaneo):
     edges = np.linspace(0, 0.6 * b_fe, 7)
     for lo, hi in zip(edges[:-1], edges[1:]):
         sp_, sm_ = on & (x >= lo) & (x < hi), on & (-x >= lo) & (-x < hi)
-        mean = lambda v, m: np.sum(v[m] * w[m]) / np.sum(w[m])  # noqa: E731
+        mean = lambda v, m: np.sum(v[m] * w[m]) / np.sum(w[m])
         xm = 0.5 * (lo + hi)
         qe = -0.5 * (mean(tx, sp_) + mean(tx, sm_))
         pe = 0.5 * (mean(p, sp_) + mean(p, sm_))
@@ -191,12 +208,15 @@ def test_strand_with_seed_friction_stays_close_to_frictionless(tmp_path):
     assert r1["axial_strain_mid"] == pytest.approx(r0["axial_strain_mid"], rel=0.01)
 
 
-@pytest.mark.parametrize("extra, key", [
-    ("[contact]\nfriction = true\nmu_wire_wire = 1.5\n", "contact.mu_wire_wire"),
-    ("[contact]\nfriction = true\nmu_wire_sheave = -0.1\n", "contact.mu_wire_sheave"),
-    ("[contact]\nfriction = true\nfriction_load_steps = 0\n", "contact.friction_load_steps"),
-    ("[contact]\nfriction = true\nfriction_load_steps = 101\n", "contact.friction_load_steps"),
-])
+@pytest.mark.parametrize(
+    "extra, key",
+    [
+        ("[contact]\nfriction = true\nmu_wire_wire = 1.5\n", "contact.mu_wire_wire"),
+        ("[contact]\nfriction = true\nmu_wire_sheave = -0.1\n", "contact.mu_wire_sheave"),
+        ("[contact]\nfriction = true\nfriction_load_steps = 0\n", "contact.friction_load_steps"),
+        ("[contact]\nfriction = true\nfriction_load_steps = 101\n", "contact.friction_load_steps"),
+    ],
+)
 def test_friction_inputs_validated(tmp_path, extra, key):
     from ropefem.case import load_case
     from ropefem.schema import CaseError
@@ -213,7 +233,9 @@ def test_friction_refuses_cg_solvers(tmp_path):
     from ropefem.schema import CaseError
 
     p = tmp_path / "c.toml"
-    p.write_text(STRAND.replace('linear_solver = "direct"', 'linear_solver = "amg-cg"') + "[contact]\nfriction = true\n")
+    p.write_text(
+        STRAND.replace('linear_solver = "direct"', 'linear_solver = "amg-cg"') + "[contact]\nfriction = true\n"
+    )
     with pytest.raises(CaseError, match=r"solver\.linear_solver"):
         load_case(p)
     p.write_text(STRAND + "[contact]\nfriction = true\nmu_wire_wire = 0.0\n")

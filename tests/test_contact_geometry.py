@@ -1,10 +1,21 @@
 """Geometric kernels of the contact module against brute force / exact answers."""
+
 import numpy as np
 import pytest
 from skfem import Basis, ElementTetP2, ElementVector, MeshTet
 
-from ropefem.fem.contact import (closest_point_on_triangles, edge_sags, facet_dofs, find_pairs, outward_normals,
-                                 sag_at, Surface, trace_shape, triangle_rule, vertex_normals)
+from ropefem.fem.contact import (
+    Surface,
+    closest_point_on_triangles,
+    edge_sags,
+    facet_dof_table,
+    find_pairs,
+    outward_normals,
+    sag_at,
+    trace_shape,
+    triangle_rule,
+    vertex_normals,
+)
 
 
 def test_closest_point_matches_brute_force():
@@ -29,11 +40,11 @@ def test_closest_point_matches_brute_force():
 
 
 def test_quadrature_and_p2_trace_reproduce_quadratic_field():
-    # the P2 trace on boundary facets (facet_dofs + trace_shape) interpolates a quadratic field exactly
+    # the P2 trace on boundary facets (facet_dof_table + trace_shape) interpolates a quadratic field exactly
     m = MeshTet.init_tensor(np.linspace(0, 1, 3), np.linspace(0, 1, 3), np.linspace(0, 1, 3))
     basis = Basis(m, ElementVector(ElementTetP2()))
     X = basis.doflocs
-    f = lambda x: np.stack([x[0] ** 2 + x[1] * x[2], 2 * x[1] - x[0] * x[1], x[2] ** 2 - 1])  # noqa: E731
+    f = lambda x: np.stack([x[0] ** 2 + x[1] * x[2], 2 * x[1] - x[0] * x[1], x[2] ** 2 - 1])
     u = np.zeros(basis.N)
     comp = np.arange(basis.N) % 3
     vals = f(X)
@@ -41,10 +52,10 @@ def test_quadrature_and_p2_trace_reproduce_quadratic_field():
     fac = m.boundary_facets()
     lam, w = triangle_rule(4)
     assert w.sum() == pytest.approx(1.0)
-    dofs = facet_dofs(basis, fac)                       # (nf, 6, 3)
-    N = trace_shape(lam, 2)                             # (nq, 6)
+    dofs = facet_dof_table(basis, fac)  # (nf, 6, 3)
+    N = trace_shape(lam, 2)  # (nq, 6)
     uq = np.einsum("qa,fac->fqc", N, u[dofs])
-    P = m.p[:, m.facets[:, fac]]                        # (3, 3, nf)
+    P = m.p[:, m.facets[:, fac]]  # (3, 3, nf)
     xq = np.einsum("qk,dkf->fqd", lam, P)
     exact = f(xq.reshape(-1, 3).T).T.reshape(uq.shape)
     assert np.allclose(uq, exact, atol=1e-12)
@@ -61,8 +72,8 @@ def test_outward_normals_and_sag_of_a_cylinder():
     n, A = outward_normals(m, lat)
     mid = m.p[:, m.facets[:, lat]].mean(1)
     radial = np.c_[np.zeros(lat.size), mid[1], mid[2]]
-    assert np.all(np.einsum("ij,ij->i", n, radial) > 0)     # outward
-    vn = vertex_normals(m, lat, n, A)
+    assert np.all(np.einsum("ij,ij->i", n, radial) > 0)  # outward
+    vn = vertex_normals(m, lat, n)
     # curvature-corrected facet centres lie on the true cylinder to O(h^4), far closer than the flat ones
     s = edge_sags(m, lat, vn)
     lamc = np.full((lat.size, 3), 1 / 3)
@@ -73,17 +84,22 @@ def test_outward_normals_and_sag_of_a_cylinder():
 
 
 def test_find_pairs_master_slave_rule():
-    from ropefem.fem.testing import hertz_cylinders_mesh, classify_boundary
+    from ropefem.fem.testing import classify_boundary, hertz_cylinders_mesh
 
     m = hertz_cylinders_mesh(1e-3, 0.1e-3, 0.1e-3, 0.3e-3, 0.2e-3)
-    bd = classify_boundary(m, {"b": lambda x, y, z: (y < 0) & (y > -1e-3 + 1e-9) & (x > 1e-9),
-                               "t": lambda x, y, z: (y > 0) & (y < 1e-3 - 1e-9) & (x > 1e-9)})
+    bd = classify_boundary(
+        m,
+        {
+            "b": lambda x, y, z: (y < 0) & (y > -1e-3 + 1e-9) & (x > 1e-9),
+            "t": lambda x, y, z: (y > 0) & (y < 1e-3 - 1e-9) & (x > 1e-9),
+        },
+    )
     s = [Surface("b", 0, bd["b"], 1.0, 0.3), Surface("t", 1, bd["t"], 1.0, 0.3)]
-    assert find_pairs(m, s, 0.05e-3) == [(1, 0)]            # higher body id is the slave
+    assert find_pairs(m, s, 0.05e-3) == [(1, 0)]  # higher body id is the slave
     s[0].kind = "sheave"
     assert find_pairs(m, s, 0.05e-3) == [(1, 0)]
     s[0].kind, s[1].kind = "wire", "sheave"
-    assert find_pairs(m, s, 0.05e-3) == [(0, 1)]            # the sheave is always the master
+    assert find_pairs(m, s, 0.05e-3) == [(0, 1)]  # the sheave is always the master
 
 
 def test_rigid_obstacle_gaps_are_exact_distances():

@@ -3,6 +3,7 @@ penalty contact, against Hertz line contact (Hertz 1882; Johnson, Contact Mechan
 half-width b = sqrt(4 P' R / (pi E*)), peak pressure p0 = 2 P' / (pi b).
 Tolerances: b and p0 within 5 %, force balance (contact resultant vs applied plate force) 0.1 %.
 """
+
 import numpy as np
 import pytest
 from skfem import Basis, ElementTetP2, ElementVector
@@ -15,14 +16,14 @@ from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
 from ropefem.reference.hertz import line_contact
 
 R, E, NU, T = 10e-3, 200e9, 0.3, 0.05e-3
-B_TARGET = 0.2e-3        # load chosen so that b = 0.2 mm = R / 50 (Hertz: b << R)
+B_TARGET = 0.2e-3  # load chosen so that b = 0.2 mm = R / 50 (Hertz: b << R)
 GAP = 1e-9
 
 
 @pytest.fixture(scope="module")
 def hertz_solution():
-    Es = E / (2 * (1 - NU ** 2))
-    P = np.pi * Es * B_TARGET ** 2 / (4 * (R / 2))          # line load (N/m) giving b = B_TARGET
+    Es = E / (2 * (1 - NU**2))
+    P = np.pi * Es * B_TARGET**2 / (4 * (R / 2))  # line load (N/m) giving b = B_TARGET
     m = hertz_cylinders_mesh(R, T, B_TARGET / 8, 1e-3, 2 * B_TARGET, 0.25, gap_m=GAP)
     bd = hertz_boundaries(m, R, T, GAP)
     basis = Basis(m, ElementVector(ElementTetP2()))
@@ -31,12 +32,12 @@ def hertz_solution():
     bottom = Surface("bottom", 0, bd["bcurv"], E, NU, R)
     rows = build_pair(m, basis, top, bottom, search_m=0.05e-3, penalty_factor=10.0, order=2)
     op = assemble_operator([rows], basis.N)
-    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)  # noqa: E731
+    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)
     fixed = np.concatenate([d(bd["bflat"]), d(bd["tflat"]), d(bd["ends"], "u^3"), d(bd["sym"], "u^1")])
     ctl = Controls(fixed=fixed)
     mode = np.zeros(basis.N)
-    mode[d(bd["tflat"], "u^2")] = -1.0            # rigid plate pushing the top body down
-    F = P * T / 2                                 # half model (x >= 0)
+    mode[d(bd["tflat"], "u^2")] = -1.0  # rigid plate pushing the top body down
+    F = P * T / 2  # half model (x >= 0)
     ctl.add("press", mode, "force", F)
     res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=30, rtol=1e-8)
     return dict(P=P, F=F, res=res, op=op, rows=rows, basis=basis, K=K, m=m)
@@ -51,7 +52,7 @@ def test_hertz_half_width_and_peak_pressure(hertz_solution):
     w = op.w
     x = rows.x[:, 0]
     # half-width from the second moment of the pressure (elliptical: int p x^2 / int p = b^2 / 4)
-    b_fe = np.sqrt(4 * np.sum(p * w * x ** 2) / np.sum(p * w))
+    b_fe = np.sqrt(4 * np.sum(p * w * x**2) / np.sum(p * w))
     assert b_fe == pytest.approx(ref.half_width_m, rel=0.05)
     # peak pressure: facet-averaged pressures fitted with p^2 = p0^2 (1 - x^2/b^2)
     uf, inv = np.unique(rows.slave_facet, return_inverse=True)

@@ -8,6 +8,7 @@ the same reactions.  Tolerances: ||u - u_ref|| / ||u_ref|| <= 1e-6 (CG rtol 1e-1
 at x = 0; an end plate on the top bar's free end pushes it down with a prescribed force, so the
 load goes top -> middle -> bottom through two frictionless line contacts.
 """
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -44,8 +45,9 @@ def _problem(bars, order: int):
     basis = Basis(m, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()))
     K = elasticity_matrix(basis, E, NU)
     surf = [Surface(f"bar{k}", k, bf[lat & (fb == k)], E, NU, R) for k in range(3)]
-    rows = [build_pair(m, basis, surf[k + 1], surf[k], search_m=0.5 * H, penalty_factor=10.0, order=order)
-            for k in range(2)]
+    rows = [
+        build_pair(m, basis, surf[k + 1], surf[k], search_m=0.5 * H, penalty_factor=10.0, order=order) for k in range(2)
+    ]
     op = assemble_operator([r for r in rows if r is not None], basis.N)
     clamp = basis.get_dofs(bf[mid[0] < 1e-9]).all()
     tip = basis.get_dofs(bf[(mid[0] > L - 1e-9) & (fb == 2)]).all("u^2")
@@ -80,7 +82,7 @@ def test_aggregates_stay_inside_bodies(bars, solved):
     nb = node_bodies(bars["m"].t, bars["body_elem"], bars["m"].p.shape[1])
     Kt = K + op.stiffness(op.g0 <= 0.5 * H)  # contact couples the bars
     agg = body_aggregates(Kt, nb).tocsc()
-    owners = [np.unique(nb[agg.indices[agg.indptr[j]:agg.indptr[j + 1]]]) for j in range(agg.shape[1])]
+    owners = [np.unique(nb[agg.indices[agg.indptr[j] : agg.indptr[j + 1]]]) for j in range(agg.shape[1])]
     assert all(o.size == 1 for o in owners)
     assert {int(o[0]) for o in owners} == {0, 1, 2}
 
@@ -95,8 +97,8 @@ def test_contact_amg_matches_superlu(bars, solved, order):
     _check_same(res, ref)
     # force balance: the plate force reaches the clamps (sum of y reactions at x = 0 = -F)
     assert res.reactions["push"] == pytest.approx(FORCE_N, rel=1e-8)
-    assert any(r.get("linear_rtol") == 1e-4 for r in res.history)     # loose steps were taken
-    assert all(i.get("bordered") == 1 for i in res.linear_info)       # one CG per Newton step
+    assert any(r.get("linear_rtol") == 1e-4 for r in res.history)  # loose steps were taken
+    assert all(i.get("bordered") == 1 for i in res.linear_info)  # one CG per Newton step
     assert ref.active.sum() > 0 and res.history[-1]["changed"] == 0
 
 
@@ -129,7 +131,7 @@ def test_newton_bar_is_silent_in_quiet_mode(capsys, monkeypatch):
     bar.close()
     assert capsys.readouterr().err == ""
     monkeypatch.setenv("ROPEFEM_QUIET", "0")
-    bar = NewtonBar(5)   # stderr is not a terminal under pytest: one line per step
+    bar = NewtonBar(5)  # stderr is not a terminal under pytest: one line per step
     bar({"iteration": 2, "active": 3, "changed": 0, "residual": 1e-9, "cg_iterations": [7], "linear_rtol": 1e-8})
     bar.close()
     err = capsys.readouterr().err
@@ -147,8 +149,9 @@ def test_warm_start_from_another_load_level(bars, solved):
     assert len(first.columns) == 1
     ctl2 = Controls(fixed=ctl.fixed, modes=ctl.modes, names=ctl.names, kind=ctl.kind, value=[1.5 * FORCE_N])
     ref = solve_contact(K, f, op, ctl2, get_solver("direct"), rtol=1e-8)
-    res = solve_contact(K, f, op, ctl2, solver, rtol=1e-8, loose_rtol=1e-4, init_active=first.active,
-                        init_columns=first.columns)
+    res = solve_contact(
+        K, f, op, ctl2, solver, rtol=1e-8, loose_rtol=1e-4, init_active=first.active, init_columns=first.columns
+    )
     _check_same(res, ref)
     assert res.reactions["push"] == pytest.approx(1.5 * FORCE_N, rel=1e-8)
 
@@ -161,15 +164,24 @@ def test_penalty_path_gives_the_same_answer(bars, solved, order):
     basis, K, op, ctl, ref = solved[order]
     eps = op.eps.copy()
     seen = []
-    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, penalty_path=(0.1, 0.3),
-                        progress=lambda rec: seen.append(rec.get("penalty_scale", 1.0)))
+    res = solve_contact(
+        K,
+        np.zeros(basis.N),
+        op,
+        ctl,
+        get_solver("direct"),
+        rtol=1e-8,
+        penalty_path=(0.1, 0.3),
+        progress=lambda rec: seen.append(rec.get("penalty_scale", 1.0)),
+    )
     _check_same(res, ref)
-    assert np.array_equal(op.eps, eps)               # the caller's operator is untouched
+    assert np.array_equal(op.eps, eps)  # the caller's operator is untouched
     assert seen[:2] == [0.1, 0.3] and res.iterations >= 3 and set(seen[2:]) == {1.0}
     # a warm start ignores the path: same steps as without it
     a = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active)
-    b = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active,
-                      penalty_path=(0.1, 0.3))
+    b = solve_contact(
+        K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active, penalty_path=(0.1, 0.3)
+    )
     assert a.iterations == b.iterations and np.array_equal(a.u, b.u)
 
 
@@ -181,8 +193,9 @@ def test_first_contact_rule_gives_the_same_answer(bars, solved, order):
     basis, K, op, ctl, ref = solved[order]
     f = np.zeros(basis.N)
     on = solve_contact(K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0)
-    off = solve_contact(K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0,
-                        first_contact_fraction=None)
+    off = solve_contact(
+        K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0, first_contact_fraction=None
+    )
     _check_same(on, ref)
     _check_same(off, ref)
     assert on.history[0].get("first_contact_held", 0) > 0

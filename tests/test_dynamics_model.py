@@ -1,4 +1,4 @@
-"""Verification of the dragline front-end dynamics (issue 4).
+"""Verification of the dragline front-end dynamics.
 
 References (independent of the Kane equations under test):
 * Lagrange's equations of the same bodies (sympy LagrangesMethod) - accelerations, rel. 1e-8;
@@ -7,6 +7,7 @@ References (independent of the Kane equations under test):
   limit (every prescribed speed 1000x slower) - 0.5 %;
 * Poderni's digging resistance (3.70) evaluated by hand.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,6 +29,7 @@ def case():
 @pytest.fixture(scope="module")
 def fns():
     from dynamics import codegen
+
     return codegen.load_functions()
 
 
@@ -35,6 +37,7 @@ def fns():
 def cycle(case, fns):
     """One full duty cycle, shared by the residual, energy and history tests."""
     from dynamics.simulate import run_cycle
+
     return run_cycle(case, progress=False, fns=fns)
 
 
@@ -79,7 +82,7 @@ def test_energy_balance_over_the_cycle(cycle):
     w_act = W[-1, 0] - W[0, 0]
     diss = -(W[-1, 1] - W[0, 1])
     mass = -(W[-1, 2] - W[0, 2])
-    assert diss > 0.0                      # cutting, soil pick-up and hitch damping dissipate
+    assert diss > 0.0  # cutting, soil pick-up and hitch damping dissipate
     assert abs(w_act - (E[-1] - E[0] + diss + mass)) <= 5e-3 * abs(w_act)
 
 
@@ -98,8 +101,8 @@ def test_quasi_static_digging_matches_statics(case, fns):
         F_cut = -m.cut_force_N * (math.cos(ca) * m.bank_t + math.sin(ca) * m.bank_n)
         lam, res = statics.equilibrium_multipliers(q, p, (0, 1, 3, 4, 5, 6), F_bucket=F_cut)
         assert res < 1e-6
-        assert -run.lam[i, 1] == pytest.approx(-lam[1], rel=5e-3)      # drag tension
-        assert run.lam[i, 5] == pytest.approx(lam[5], rel=5e-3)        # bank reaction
+        assert -run.lam[i, 1] == pytest.approx(-lam[1], rel=5e-3)  # drag tension
+        assert run.lam[i, 5] == pytest.approx(lam[5], rel=5e-3)  # bank reaction
 
 
 def test_quasi_static_hanging_matches_statics(case, fns):
@@ -129,8 +132,9 @@ def test_quasi_static_hanging_matches_statics(case, fns):
     hoist = Profile([t0], [-1.5 / k], lh)
     model.sched.hoist = hoist
     u_eq = model.consistent_velocity(t0, q_eq, "hoist_swing")
-    run = run_cycle(case, progress=False, fns=fns, scale=k, t0=t0, t_end=t0 + 0.01 * k,
-                    x0=np.concatenate([q_eq, u_eq]), hoist=hoist)
+    run = run_cycle(
+        case, progress=False, fns=fns, scale=k, t0=t0, t_end=t0 + 0.01 * k, x0=np.concatenate([q_eq, u_eq]), hoist=hoist
+    )
     for i in (len(run.t) // 2, len(run.t) - 1):
         t = run.t[i]
         ri = np.array([sched.swing(t)[0], sched.drag(t)[0], hoist(t)[0], 0.0, 0.0, 0.0, 0.0])
@@ -138,13 +142,14 @@ def test_quasi_static_hanging_matches_statics(case, fns):
         ps = m.with_masses(qs[1], qs[2], mb)
         lam, res = statics.equilibrium_multipliers(qs, ps, (0, 1, 2, 3, 4))
         assert res < 1e-6
-        assert -run.lam[i, 1] == pytest.approx(-lam[1], rel=5e-3)      # drag tension
-        assert -run.lam[i, 2] == pytest.approx(-lam[2], rel=5e-3)      # hoist tension
+        assert -run.lam[i, 1] == pytest.approx(-lam[1], rel=5e-3)  # drag tension
+        assert -run.lam[i, 2] == pytest.approx(-lam[2], rel=5e-3)  # hoist tension
 
 
 def test_cutting_force_is_poderni_first_form(case):
     """(3.70): Fct = E (1 + l0) kF / (k_nym l kp) with E = 23 m^3 -> 427.56 kN (hand arithmetic)."""
     from dynamics.params import cutting_force
+
     assert cutting_force(case) == pytest.approx(23 * 1.3 * 0.29e6 / (3 * 5.2 * 1.3), rel=1e-12)
     assert cutting_force(case) == pytest.approx(427_564.1, rel=1e-6)
 
@@ -163,11 +168,12 @@ def test_history_roundtrip_and_summary(case, cycle, tmp_path):
     assert np.all(h.drag_tension_N > -1.0) and np.all(h.hoist_tension_N > -1.0)
     assert s["peaks"]["drag_tension_N"]["value"] == pytest.approx(h.drag_tension_N.max())
     assert s["limits"]["drag_N"] == pytest.approx(1334.9e3, rel=1e-4)
-    assert summary(h) == s                          # deterministic
+    assert summary(h) == s  # deterministic
 
 
 def test_cli_rejects_invalid_case(tmp_path):
     from ropefem.cli import main
+
     bad = tmp_path / "bad.toml"
     bad.write_text(CASE.read_text().replace("dig_s = 15.0", "dig_s = -1.0"))
     out = tmp_path / "out"
@@ -214,12 +220,14 @@ def test_rope_ground_friction_opposes_the_rope_motion(case, fns):
     shift = float((end - A) @ m.bank_n) + 0.5
     m.p[IDX["xA"]] += shift * m.bank_n[0]
     m.p[IDX["yA"]] += shift * m.bank_n[1]
-    q[3] += 0.05                             # rope steeper than the bank: it enters the ground
+    q[3] += 0.05  # rope steeper than the bank: it enters the ground
     for ldot in (-1.32, 1.0):
         u = np.array([0.0, ldot, 0.0, 0.01, 0.0, 0.0])
         p = m.with_masses(q[1], q[2], 5e4)
         F = model._friction(q, u, p)
         s3 = p[IDX["s3"]]
-        v = ldot * np.array([math.cos(q[3]), -math.sin(q[3])]) + s3 * u[3] * np.array([-math.sin(q[3]), -math.cos(q[3])])
+        v = ldot * np.array([math.cos(q[3]), -math.sin(q[3])]) + s3 * u[3] * np.array(
+            [-math.sin(q[3]), -math.cos(q[3])]
+        )
         assert np.linalg.norm(F) > 0.0
         assert F @ v < 0.0

@@ -1,4 +1,5 @@
 """Rainflow counting (ASTM E1049-85) and the residue treatment for a repeating duty cycle."""
+
 import numpy as np
 import pytest
 

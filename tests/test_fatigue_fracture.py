@@ -1,4 +1,5 @@
 """Geometry factors Y(a/d), critical crack depth, Paris-law integration."""
+
 import math
 
 import numpy as np
@@ -66,9 +67,9 @@ def test_critical_depth_capped_when_toughness_not_reached():
 def test_paris_integration_matches_closed_form_constant_Y(m):
     # closed form N = (a_c^(1-m/2) - a0^(1-m/2)) / (C (Y sqrt(pi) ds)^m (1-m/2)); tolerance 0.5 %
     Y, a0, ac, C = 0.72, 1e-4, 1.5e-3, 4.1e-12
-    S_m = 2.0 * 400.0 ** m + 5.0 * 100.0 ** m          # two cycle types per block, MPa^m
+    S_m = 2.0 * 400.0**m + 5.0 * 100.0**m  # two cycle types per block, MPa^m
     num = paris_blocks(lambda a: np.full_like(a, Y), a0, ac, S_m, C, m)
     e = 1 - m / 2
-    ref = (math.log(ac / a0) if abs(e) < 1e-12 else (ac ** e - a0 ** e) / e) / (C * (Y * math.sqrt(math.pi)) ** m * S_m)
+    ref = (math.log(ac / a0) if abs(e) < 1e-12 else (ac**e - a0**e) / e) / (C * (Y * math.sqrt(math.pi)) ** m * S_m)
     assert num == pytest.approx(ref, rel=0.005)
     assert paris_blocks_constant_Y(Y, a0, ac, S_m, C, m) == pytest.approx(ref, rel=1e-12)

@@ -1,4 +1,5 @@
 """S-N curves, mean-stress corrections, Miner damage, safety factor, rope T-N curves."""
+
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ def _shigley_points(sut_MPa):
     """Budynas & Nisbett (2015) Shigley 10th ed., Eqs. 6-8, 6-10..6-12, 6-19, Table 6-2, Eq. 6-26 -
     re-derived here independently of ropefem: (S at 1e3 cycles, S_e at 1e6) in MPa."""
     se_p = 0.5 * sut_MPa if sut_MPa <= 1400 else 700.0
-    se = 4.51 * sut_MPa ** -0.265 * 0.85 * se_p         # k_a (cold-drawn) * k_c (axial) * S'e
+    se = 4.51 * sut_MPa**-0.265 * 0.85 * se_p  # k_a (cold-drawn) * k_c (axial) * S'e
     sigma_f = sut_MPa + 345.0
     b = -math.log10(sigma_f / se_p) / math.log10(2 * 1e6)
     f = sigma_f / sut_MPa * (2 * 1e3) ** b
@@ -25,18 +26,18 @@ def test_shigley_curve_passes_through_textbook_points():
     c = get_sn_curve("shigley-cold-drawn", UTS)
     assert c.strength(1e3) == pytest.approx(s3 * 1e6, rel=1e-12)
     assert c.S_e == pytest.approx(se * 1e6, rel=1e-12)
-    assert c.life(0.99 * c.S_e) == math.inf          # endurance limit
+    assert c.life(0.99 * c.S_e) == math.inf  # endurance limit
 
 
 def test_constant_amplitude_miner_equals_n_over_Nf_exactly():
     c = get_sn_curve("shigley-cold-drawn", UTS)
     s3, se = _shigley_points(1770.0)
-    b = -math.log10(s3 / se) / 3.0                    # Basquin through (1e3, s3) and (1e6, se)
+    b = -math.log10(s3 / se) / 3.0  # Basquin through (1e3, s3) and (1e6, se)
     sa, sm, n, kf = 150e6, 400e6, 7.0, 2.0
-    sar = sa / (1 - sm / UTS)                         # Goodman
+    sar = sa / (1 - sm / UTS)  # Goodman
     Nf = 1e3 * (kf * sar / 1e6 / s3) ** (1 / b)
     D = miner_damage(c, np.full(3, sa), np.full(3, sm), np.full(3, n / 3), UTS, "goodman", kf)
-    assert D == pytest.approx(n / Nf, rel=1e-12)      # tolerance: round-off only
+    assert D == pytest.approx(n / Nf, rel=1e-12)  # tolerance: round-off only
 
 
 @pytest.mark.parametrize("method", ["goodman", "gerber"])
@@ -48,7 +49,7 @@ def test_safety_factor_closed_form_constant_amplitude(method):
     corr = (1 - sm / UTS) if method == "goodman" else (1 - (sm / UTS) ** 2)
     expected = s_allow_ar * corr / sa
     sf = safety_factor(c, [sa], [sm], [n], UTS, target, method, kf)
-    assert sf == pytest.approx(expected, rel=1e-8)    # tolerance: bisection to 1e-10 in log s
+    assert sf == pytest.approx(expected, rel=1e-8)  # tolerance: bisection to 1e-10 in log s
 
 
 def test_endurance_limit_gives_no_damage():
@@ -77,21 +78,21 @@ def test_en1992_prestressing_curve():
     # EN 1992-1-1 Table 6.4N: 185 MPa range at N* = 1e6, k1 = 5 above, k2 = 9 below the knee
     c = get_sn_curve("en1992-prestressing", UTS)
     assert c.strength(1e6) == pytest.approx(185e6, rel=1e-12)
-    assert c.life(370e6) / c.life(740e6) == pytest.approx(2 ** 5, rel=1e-12)
-    assert c.life(92.5e6) / c.life(185e6) == pytest.approx(2 ** 9, rel=1e-12)
+    assert c.life(370e6) / c.life(740e6) == pytest.approx(2**5, rel=1e-12)
+    assert c.life(92.5e6) / c.life(185e6) == pytest.approx(2**9, rel=1e-12)
 
 
 def test_api_rp_2sk_six_strand_tn():
     # API RP 2SK: N R^M = K, M = 4.09, K = 10^(3.20 - 2.79 Lm)
     c = get_tn_curve("api-rp-2sk-six-strand")
     R, Lm = 0.15, 0.2
-    assert float(c.life(R, Lm)) == pytest.approx(10 ** (3.20 - 2.79 * Lm) * R ** -4.09, rel=1e-12)
+    assert float(c.life(R, Lm)) == pytest.approx(10 ** (3.20 - 2.79 * Lm) * R**-4.09, rel=1e-12)
 
 
 def test_dnv_spiral_tn():
     # DNV-OS-E301: n = a_D s^-m, spiral rope a_D = 1.7e17, m = 4.8 (s in MPa)
     c = get_tn_curve("dnv-os-e301-spiral-strand")
-    assert float(c.life(100.0)) == pytest.approx(1.7e17 * 100.0 ** -4.8, rel=1e-12)
+    assert float(c.life(100.0)) == pytest.approx(1.7e17 * 100.0**-4.8, rel=1e-12)
 
 
 def test_unknown_names_list_choices():

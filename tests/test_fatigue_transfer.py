@@ -1,4 +1,5 @@
 """Load-to-stress transfer: levels spanning the history, PCHIP interpolation vs a direct solve."""
+
 import math
 
 import numpy as np
@@ -11,18 +12,27 @@ from ropefem.schema import validate
 
 
 def _case(**fatigue):
-    return validate(strand_case_spec(), {
-        "name": "t", "strand": {"construction": "1x6", "core_diameter_m": 0.00394,
-                                "layers": [{"n_wires": 6, "wire_diameter_m": 0.00373, "lay_length_m": 0.1153,
-                                            "direction": "Z"}]},
-        "placement": {"kind": "straight", "length_m": 0.1}, "fatigue": fatigue})
+    return validate(
+        strand_case_spec(),
+        {
+            "name": "t",
+            "strand": {
+                "construction": "1x6",
+                "core_diameter_m": 0.00394,
+                "layers": [{"n_wires": 6, "wire_diameter_m": 0.00373, "lay_length_m": 0.1153, "direction": "Z"}],
+            },
+            "placement": {"kind": "straight", "length_m": 0.1},
+            "fatigue": fatigue,
+        },
+    )
 
 
 def _history(peak=1.2e6, base=1.5e5):
     t = np.linspace(0.0, 60.0, 1201)
     drag = base + (peak - base) * np.sin(np.pi * t / 60.0) ** 4 + 3e4 * np.sin(2 * np.pi * t / 4.0) ** 2
-    return LoadHistory(t_s=t, phase=np.array(["dig"] * t.size, dtype=object), drag_tension_N=drag,
-                       hoist_tension_N=0.5 * drag)
+    return LoadHistory(
+        t_s=t, phase=np.array(["dig"] * t.size, dtype=object), drag_tension_N=drag, hoist_tension_N=0.5 * drag
+    )
 
 
 def _stand_in(T):
@@ -31,9 +41,16 @@ def _stand_in(T):
     ws = []
     for i in range(7):
         s = T / 7.6e-5
-        ws.append({"id": i, "name": f"w{i}", "layer": int(i > 0), "axial_force_N": T / 7 * (0.9 if i else 1.5),
-                   "max_principal_Pa": s * (1.1 + 0.02 * i) + 4e6 * math.sqrt(T),
-                   "max_von_mises_Pa": s + 3e6 * math.sqrt(T)})
+        ws.append(
+            {
+                "id": i,
+                "name": f"w{i}",
+                "layer": int(i > 0),
+                "axial_force_N": T / 7 * (0.9 if i else 1.5),
+                "max_principal_Pa": s * (1.1 + 0.02 * i) + 4e6 * math.sqrt(T),
+                "max_von_mises_Pa": s + 3e6 * math.sqrt(T),
+            }
+        )
     return {"wires": ws, "flags": []}
 
 
@@ -46,7 +63,7 @@ def test_levels_span_the_history():
 
 
 def test_transfer_reproduces_direct_solve_between_levels():
-    # tolerance 2 % (issue 5) everywhere between the lowest and the highest solved level
+    # tolerance 2 % everywhere between the lowest and the highest solved level
     case, h = _case(n_load_levels=5), _history()
     lv = load_levels(case, h)
     tr = StressTransfer.from_solutions({T: _stand_in(T) for T in lv})
@@ -63,17 +80,26 @@ def test_transfer_refuses_extrapolation():
         tr("max_principal_Pa", np.array([3e3]))
 
 
-def test_transfer_with_real_fe_solve():
+def test_transfer_with_real_fe_solve(tmp_path):
     """The same check against ropefem.fem.solve_case on a small straight 1x6 strand (2 % tolerance)."""
     import ropefem.fem as fem
     from geometry import build_mesh
-    case = validate(strand_case_spec(), {
-        "name": "fatigue-transfer-1x6", "strand": {"construction": "1x6", "core_diameter_m": 0.00394,
-                                                   "layers": [{"n_wires": 6, "wire_diameter_m": 0.00373,
-                                                               "lay_length_m": 0.1153, "direction": "Z"}]},
-        "placement": {"kind": "straight", "length_m": 0.03},
-        "mesh": {"elements_per_diameter": 3.0}, "solver": {"order": 1}})
-    mesh = build_mesh(case, progress=False)
+
+    case = validate(
+        strand_case_spec(),
+        {
+            "name": "fatigue-transfer-1x6",
+            "strand": {
+                "construction": "1x6",
+                "core_diameter_m": 0.00394,
+                "layers": [{"n_wires": 6, "wire_diameter_m": 0.00373, "lay_length_m": 0.1153, "direction": "Z"}],
+            },
+            "placement": {"kind": "straight", "length_m": 0.03},
+            "mesh": {"elements_per_diameter": 3.0},
+            "solver": {"order": 1},
+        },
+    )
+    mesh = build_mesh(case, cache_dir=tmp_path / "cache", progress=False)  # not the shared cache
     levels = [4e3, 16e3, 28e3, 40e3]
     sols = {T: fem.solve_case(case, mesh, axial_force_N=T, progress=False).results for T in levels}
     tr = StressTransfer.from_solutions(sols)

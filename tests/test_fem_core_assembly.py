@@ -1,4 +1,5 @@
 """FE core: fast elasticity assembly equals scikit-fem's reference form; rigid-body kernel."""
+
 import numpy as np
 import pytest
 from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, ElementVector, MeshTet

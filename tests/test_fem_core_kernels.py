@@ -5,6 +5,7 @@ assembly, scipy's sparse products (P^T K P, K x), and the numpy fallback of our 
 Tolerances are round-off level (different summation order), written at each assertion.
 Thread-count independence is tested bit for bit (rows are split between threads, never sums).
 """
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -12,8 +13,14 @@ from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, 
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
 from ropefem.fem import _kernels as kk
-from ropefem.fem.assembly import (ElasticityPattern, dof_only_basis, elasticity_matrix, facet_load_vector,
-                                  mass_matrix, prepare_topology)
+from ropefem.fem.assembly import (
+    ElasticityPattern,
+    dof_only_basis,
+    elasticity_matrix,
+    facet_load_vector,
+    mass_matrix,
+    prepare_topology,
+)
 from ropefem.fem.solvers import apply_dirichlet, facet_dofs, get_solver, p1_to_p2_prolongation, rigid_body_modes
 
 needs_numba = pytest.mark.skipif(not kk.HAVE_NUMBA, reason="numba not installed: the numpy paths are tested elsewhere")
@@ -41,7 +48,9 @@ def test_compiled_assembly_equals_numpy_path_and_skfem(elem):
     K1 = linear_elasticity(*lame_parameters(200e9, 0.3)).assemble(b)
     assert abs(elasticity_matrix(b, 200e9, 0.3) - K1).max() <= 1e-13 * abs(K1).max()
     # a DOF-map-only basis (no quadrature points) gives the identical matrix
-    assert (elasticity_matrix(dof_only_basis(m, ElementVector(elem)), 200e9, 0.3) != elasticity_matrix(b, 200e9, 0.3)).nnz == 0
+    assert (
+        elasticity_matrix(dof_only_basis(m, ElementVector(elem)), 200e9, 0.3) != elasticity_matrix(b, 200e9, 0.3)
+    ).nnz == 0
     # mass matrix: compiled scatter vs numpy bincount path (1e-14)
     Mf = mass_matrix(b, 7850.0, pattern=ElasticityPattern.from_basis(b, fast=True))
     Mn = mass_matrix(b, 7850.0, pattern=ElasticityPattern.from_basis(b, fast=False))

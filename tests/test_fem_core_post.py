@@ -1,12 +1,22 @@
 """FE core post-processing: invariants vs hand-computed tensors, per-body projection, section force."""
+
 import meshio
 import numpy as np
 import pytest
 from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
 
 from ropefem.fem.assembly import elasticity_matrix
-from ropefem.fem.post import (axial_force, nodal_projection_per_body, principal, quadrature, section_force,
-                              stresses, vertex_stresses, von_mises, wire_results)
+from ropefem.fem.post import (
+    axial_force,
+    nodal_projection_per_body,
+    principal,
+    quadrature,
+    section_force,
+    stresses,
+    vertex_stresses,
+    von_mises,
+    wire_results,
+)
 from ropefem.fem.solvers import apply_dirichlet, get_solver
 from ropefem.fem.vtu import solution_vtu
 
@@ -32,8 +42,14 @@ def test_von_mises_and_principal_hand_values():
 def _bar_solution(elem, two_materials=False):
     a, L, F = 0.01, 0.1, 1000.0
     m = MeshTet.init_tensor(np.linspace(0, a, 5), np.linspace(0, a, 3), np.linspace(0, L, 17))
-    m = m.with_boundaries({"z0": lambda x: x[2] < 1e-12, "z1": lambda x: x[2] > L - 1e-12,
-                           "x0": lambda x: x[0] < 1e-12, "y0": lambda x: x[1] < 1e-12})
+    m = m.with_boundaries(
+        {
+            "z0": lambda x: x[2] < 1e-12,
+            "z1": lambda x: x[2] > L - 1e-12,
+            "x0": lambda x: x[0] < 1e-12,
+            "y0": lambda x: x[1] < 1e-12,
+        }
+    )
     b = Basis(m, ElementVector(elem))
     body = (m.p[0, m.t].mean(0) > a / 2).astype(int)  # two "wires" side by side, conformingly meshed
     E = np.where(body == 1, 100e9, 200e9) if two_materials else 200e9
@@ -52,9 +68,10 @@ def _bar_solution(elem, two_materials=False):
 def test_axial_force_and_stress_of_bar(elem):
     # analytic uniaxial tension (Timoshenko & Goodier 1970, sec. 1-5): sigma_zz = F/A everywhere
     m, b, x, body, E, F, a, L = _bar_solution(elem)
-    res = wire_results(b, x, np.zeros_like(body), E, 0.3, (0, 0, 1), (0, 0, 0), station_m=0.043,
-                       half_width_m=0.011, end_band_m=0.01)
-    assert res[0]["axial_force_N"] == pytest.approx(F, rel=0.01)  # issue 3: within 1 %
+    res = wire_results(
+        b, x, np.zeros_like(body), E, 0.3, (0, 0, 1), (0, 0, 0), station_m=0.043, half_width_m=0.011, end_band_m=0.01
+    )
+    assert res[0]["axial_force_N"] == pytest.approx(F, rel=0.01)  # within 1 %
     # exact plane cut: the FE field is exact here, so the section force is F to round-off, at a
     # station between mesh planes, on a mesh plane (0.0625) and on a tilted plane (F n_z)
     sv = vertex_stresses(b, x, E, 0.3)

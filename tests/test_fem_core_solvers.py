@@ -5,6 +5,7 @@ Elasticity, 1970, sec. 1-5): sigma_zz = F/A, u_z(L) = F L / (E A), lateral strai
 With symmetry supports (u_z = 0 on z = 0, u_x = 0 on x = 0, u_y = 0 on y = 0) the exact field is
 linear, so P1 and P2 must reproduce it to solver tolerance.
 """
+
 import numpy as np
 import pytest
 from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
@@ -17,8 +18,14 @@ E, NU, F, A_SIDE, L = 200e9, 0.3, 1000.0, 0.01, 0.1
 
 def _bar(elem, nz=16):
     m = MeshTet.init_tensor(np.linspace(0, A_SIDE, 4), np.linspace(0, A_SIDE, 4), np.linspace(0, L, nz + 1))
-    m = m.with_boundaries({"z0": lambda x: x[2] < 1e-12, "z1": lambda x: x[2] > L - 1e-12,
-                           "x0": lambda x: x[0] < 1e-12, "y0": lambda x: x[1] < 1e-12})
+    m = m.with_boundaries(
+        {
+            "z0": lambda x: x[2] < 1e-12,
+            "z1": lambda x: x[2] > L - 1e-12,
+            "x0": lambda x: x[0] < 1e-12,
+            "y0": lambda x: x[1] < 1e-12,
+        }
+    )
     b = Basis(m, ElementVector(elem))
     K = elasticity_matrix(b, E, NU)
     fb = FacetBasis(m, ElementVector(elem), facets="z1")

@@ -4,6 +4,7 @@ References: brute-force minimum distance between densely sampled centreline poin
 (independent of the 1-D screw-symmetry minimisation); Costello (1997), Theory of Wire Rope,
 2nd ed., Ch. 1, the normal-section ellipse touching condition; elementary helix geometry.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,15 +15,27 @@ import pytest
 from scipy.spatial import cKDTree
 
 from geometry.centreline import Centreline, sampled_layer_clearances, wire_arc_length, wire_points
-from geometry.construction import (Construction, costello_touch_radius, lay_angle, layer_clearance,
-                                   neighbour_distance, wire_length_ratio)
+from geometry.construction import (
+    Construction,
+    costello_touch_radius,
+    lay_angle,
+    layer_clearance,
+    neighbour_distance,
+    wire_length_ratio,
+)
 from ropefem.case import load_case
 from ropefem.schema import CaseError
 
 
 def _layer(n, d, lay, direction="Z", gap=0.0):
-    return {"n_wires": n, "wire_diameter_m": d, "lay_length_m": lay, "direction": direction,
-            "radial_gap_m": gap, "phase_rad": 0.0}
+    return {
+        "n_wires": n,
+        "wire_diameter_m": d,
+        "lay_length_m": lay,
+        "direction": direction,
+        "radial_gap_m": gap,
+        "phase_rad": 0.0,
+    }
 
 
 def _brute_min_distance(cl, w, v, n=8001):
@@ -34,7 +47,9 @@ def _brute_min_distance(cl, w, v, n=8001):
     return float(d.min()), float(spacing)
 
 
-@pytest.mark.parametrize("n, R, alpha_deg", [(6, 1.0e-3, 12.0), (12, 1.0e-3, 18.0), (18, 1.0e-3, 30.0), (3, 2e-3, 20.0)])
+@pytest.mark.parametrize(
+    "n, R, alpha_deg", [(6, 1.0e-3, 12.0), (12, 1.0e-3, 18.0), (18, 1.0e-3, 30.0), (3, 2e-3, 20.0)]
+)
 def test_neighbour_distance_matches_brute_force(n, R, alpha_deg):
     r = R / math.sin(math.pi / n) * 1.05
     lay = 2 * math.pi * r / math.tan(math.radians(alpha_deg))
@@ -82,10 +97,13 @@ def test_radial_stacking_tube_spans_r_plus_minus_R():
     p = wire_points(cl, w, t)
     tan = np.gradient(p, t, axis=0)
     tan /= np.linalg.norm(tan, axis=1)[:, None]
-    e1 = np.cross(tan, [0.0, 0.0, 1.0]); e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e1 = np.cross(tan, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
     e2 = np.cross(tan, e1)
     psi = np.linspace(0, 2 * np.pi, 721)
-    pts = p[:, None, :] + R * (np.cos(psi)[None, :, None] * e1[:, None, :] + np.sin(psi)[None, :, None] * e2[:, None, :])
+    pts = p[:, None, :] + R * (
+        np.cos(psi)[None, :, None] * e1[:, None, :] + np.sin(psi)[None, :, None] * e2[:, None, :]
+    )
     rho = np.hypot(pts[..., 0], pts[..., 1])
     assert rho.min() == pytest.approx(Rc, abs=1e-9)
     assert rho.max() == pytest.approx(w.helix_radius_m + R, abs=1e-9)
@@ -119,13 +137,18 @@ def test_overlap_in_a_middle_layer_names_that_layer_and_lay_fix():
 
 
 def test_bent_strand_clearance_matches_brute_force_and_shrinks():
-    cons = Construction.from_strand({"core_diameter_m": 2.28e-3, "layers": [
-        _layer(6, 2.12e-3, 0.065), _layer(12, 2.12e-3, 0.109, "S"), _layer(18, 2.12e-3, 0.141)]})
+    cons = Construction.from_strand(
+        {
+            "core_diameter_m": 2.28e-3,
+            "layers": [_layer(6, 2.12e-3, 0.065), _layer(12, 2.12e-3, 0.109, "S"), _layer(18, 2.12e-3, 0.141)],
+        }
+    )
     straight = sampled_layer_clearances(cons, Centreline("straight", 0.06))
     for c, L in zip(straight, cons.layers):
         assert c["clearance_m"] == pytest.approx(L.clearance_m, abs=1e-9)
-    cl = Centreline.from_placement({"kind": "sheave", "sheave_pitch_diameter_m": 0.1, "wrap_angle_rad": 0.6,
-                                    "tangent_length_m": 0.005})
+    cl = Centreline.from_placement(
+        {"kind": "sheave", "sheave_pitch_diameter_m": 0.1, "wrap_angle_rad": 0.6, "tangent_length_m": 0.005}
+    )
     bent = sampled_layer_clearances(cons, cl)
     for c, L in zip(bent, cons.layers):
         assert c["clearance_m"] < L.clearance_m  # the inside of the bend closes the gap
@@ -139,15 +162,18 @@ def test_bent_strand_clearance_matches_brute_force_and_shrinks():
         assert brute - c["clearance_m"] < (h / 2) ** 2 / 2e-3 * 2 + 1e-10  # second-order sampling error
 
 
-@pytest.mark.parametrize("edit, path", [
-    (("[strand]", "[strand]\ncolour = 'red'"), "strand.colour"),
-    (("n_wires = 6", "n_wires = 6.5"), "strand.layers[0].n_wires"),
-    (("wire_diameter_m = 3.73e-3", "wire_diameter_m = -3.73e-3"), "strand.layers[0].wire_diameter_m"),
-    (("direction = \"Z\"", "direction = \"X\""), "strand.layers[0].direction"),
-    (("length_m = 0.06", ""), "placement.length_m"),
-    (("kind = \"straight\"", "kind = \"sheave\""), "placement.sheave_pitch_diameter_m"),
-    (("elements_per_diameter = 6.0", "elements_per_diameter = 0.5"), "mesh.elements_per_diameter"),
-])
+@pytest.mark.parametrize(
+    "edit, path",
+    [
+        (("[strand]", "[strand]\ncolour = 'red'"), "strand.colour"),
+        (("n_wires = 6", "n_wires = 6.5"), "strand.layers[0].n_wires"),
+        (("wire_diameter_m = 3.73e-3", "wire_diameter_m = -3.73e-3"), "strand.layers[0].wire_diameter_m"),
+        (('direction = "Z"', 'direction = "X"'), "strand.layers[0].direction"),
+        (("length_m = 0.06", ""), "placement.length_m"),
+        (('kind = "straight"', 'kind = "sheave"'), "placement.sheave_pitch_diameter_m"),
+        (("elements_per_diameter = 6.0", "elements_per_diameter = 0.5"), "mesh.elements_per_diameter"),
+    ],
+)
 def test_malformed_geometry_tables_rejected(tmp_path, edit, path):
     from pathlib import Path
 

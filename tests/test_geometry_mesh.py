@@ -5,6 +5,7 @@ the flat ends); the inscribed-polygon volume deficit of a linear mesh whose boun
 lie on a cylinder of radius R, about (h / R)^2 / 6 for facets of size h; exact geometry of the
 groove (a circle of the groove radius) and the bore (a cylinder).
 """
+
 from __future__ import annotations
 
 import json
@@ -18,11 +19,11 @@ import pytest
 
 pytest.importorskip("gmsh")
 
-from geometry import build_mesh  # noqa: E402
-from geometry.construction import Construction  # noqa: E402
-from ropefem.case import load_case  # noqa: E402
-from ropefem.cli import main as cli_main  # noqa: E402
-from ropefem.fem.testing import UJ_1X6_STRAND_TOML  # noqa: E402
+from geometry import build_mesh  # noqa: E402 - after importorskip("gmsh")
+from geometry.construction import Construction  # noqa: E402 - after importorskip("gmsh")
+from ropefem.case import load_case  # noqa: E402 - after importorskip("gmsh")
+from ropefem.cli import main as cli_main  # noqa: E402 - after importorskip("gmsh")
+from ropefem.fem.testing import UJ_1X6_STRAND_TOML  # noqa: E402 - after importorskip("gmsh")
 
 STRAND = UJ_1X6_STRAND_TOML
 
@@ -46,8 +47,13 @@ def straight(tmp):
 
 @pytest.fixture(scope="module")
 def sheave(tmp):
-    case = _case(tmp, "b", 'kind = "sheave"\nsheave_pitch_diameter_m = 0.12\nwrap_angle_rad = 0.1\n'
-                 'tangent_length_m = 0.002\nsheave_margin_rad = 0.03', "elements_per_diameter = 2.5")
+    case = _case(
+        tmp,
+        "b",
+        'kind = "sheave"\nsheave_pitch_diameter_m = 0.12\nwrap_angle_rad = 0.1\n'
+        "tangent_length_m = 0.002\nsheave_margin_rad = 0.03",
+        "elements_per_diameter = 2.5",
+    )
     return case, build_mesh(case, cache_dir=tmp / "cache", progress=False)
 
 
@@ -90,14 +96,19 @@ def test_straight_mesh_volumes(straight):
     h = sm.info["element_size_m"]["wire_m"]
     for w in sm.info["wires"]:
         assert w["analytic_volume_m3"] == pytest.approx(
-            math.pi * (w["diameter_m"] / 2) ** 2 * case["placement"]["length_m"]
+            math.pi
+            * (w["diameter_m"] / 2) ** 2
+            * case["placement"]["length_m"]
             * (math.hypot(1, 2 * math.pi * w["helix_radius_m"] / w["lay_length_m"]) if w["lay_length_m"] else 1),
-            rel=1e-9)
+            rel=1e-9,
+        )
         assert abs(w["cad_volume_rel_error"]) < 1e-5
         deficit = -w["volume_rel_error"]
         R = w["diameter_m"] / 2
-        assert 0 < deficit < (h / R) ** 2 / 6 * 1.5   # inscribed facets: always a deficit, O(h^2)
-    assert sm.info["min_clearance_m"] == pytest.approx(4.31e-5, abs=5e-7)  # exact check, tests/test_geometry_construction
+        assert 0 < deficit < (h / R) ** 2 / 6 * 1.5  # inscribed facets: always a deficit, O(h^2)
+    assert sm.info["min_clearance_m"] == pytest.approx(
+        4.31e-5, abs=5e-7
+    )  # exact check, tests/test_geometry_construction
 
 
 def test_quadratic_geometry_mesh(straight):
@@ -124,7 +135,7 @@ def test_quadratic_geometry_mesh(straight):
 
 
 def test_fine_mesh_volume_within_half_a_percent(tmp):
-    """The issue's 0.5 % volume check, at 10 elements per wire diameter (short strand)."""
+    """The 0.5 % volume check, at 10 elements per wire diameter (short strand)."""
     case = _case(tmp, "f", 'kind = "straight"\nlength_m = 0.003', "elements_per_diameter = 10")
     sm = build_mesh(case, cache_dir=tmp / "cache", progress=False)
     assert sm.info["max_volume_rel_error"] < 5e-3

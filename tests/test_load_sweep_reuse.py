@@ -6,6 +6,7 @@ Reference: the same level solved from scratch.  Both are converged solutions of 
 problem (Newton rtol 1e-6 on the equilibrium residual, SuperLU), so they may differ only at
 solver-tolerance level: 1e-6 relative on the plate reaction, strain, end torque and every wire's
 section force."""
+
 from __future__ import annotations
 
 import pytest

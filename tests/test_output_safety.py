@@ -5,6 +5,7 @@ are rebuilt, a full disk leaves no half-written files.
 The pipeline runs with the cheap stand-in stages of ``pipeline_fakes``; the kill tests run the
 CLI in a subprocess with ``$ROPEFEM_FAULT`` fault points (:func:`ropefem.folders.fault_point`).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -38,11 +39,16 @@ def snapshot(root: Path) -> dict[str, tuple]:
                 out[rel] = ("link", os.readlink(p))
             elif stat.S_ISDIR(st.st_mode):
                 out[rel] = ("dir", stat.S_IMODE(st.st_mode))
-            elif not stat.S_ISREG(st.st_mode):   # a pipe or socket: never read it
+            elif not stat.S_ISREG(st.st_mode):  # a pipe or socket: never read it
                 out[rel] = ("special", stat.S_IFMT(st.st_mode), stat.S_IMODE(st.st_mode), st.st_mtime_ns)
             else:
-                out[rel] = ("file", stat.S_IMODE(st.st_mode), st.st_size, st.st_mtime_ns,
-                            hashlib.sha256(p.read_bytes()).hexdigest())
+                out[rel] = (
+                    "file",
+                    stat.S_IMODE(st.st_mode),
+                    st.st_size,
+                    st.st_mtime_ns,
+                    hashlib.sha256(p.read_bytes()).hexdigest(),
+                )
     return out
 
 
@@ -59,6 +65,7 @@ def _run(argv: list[str]) -> int:
 
 # ----------------------------------------------------------------------------- the four findings
 
+
 def test_out_folder_with_user_files_is_refused_and_kept_with_overwrite(fakes, tmp_path, capsys):
     proj = tmp_path / "proj"
     (proj / "notes").mkdir(parents=True)
@@ -69,7 +76,10 @@ def test_out_folder_with_user_files_is_refused_and_kept_with_overwrite(fakes, tm
     before = snapshot(proj)
     assert _run(["run", str(TINY), "--out", str(proj), "--stages", "solve"]) == 2
     msg = _one_line_error(capsys)
-    assert msg.startswith("--out: holds 3 file(s) ropefem did not write (link, notes.txt, notes/data.csv)") and "--overwrite" in msg, msg
+    assert (
+        msg.startswith("--out: holds 3 file(s) ropefem did not write (link, notes.txt, notes/data.csv)")
+        and "--overwrite" in msg
+    ), msg
     assert snapshot(proj) == before
     # with --overwrite: written beside them; the user's files are the same files (inode, content, mtime)
     assert _run(["run", str(TINY), "--out", str(proj), "--stages", "solve", "--overwrite"]) == 0
@@ -144,6 +154,7 @@ def test_published_modes_follow_the_umask(fakes, tmp_path, mask, fmode, dmode):
 
 # ----------------------------------------------------------------------------- other refusals
 
+
 def test_out_symlink_and_file_are_refused(fakes, tmp_path, capsys):
     target = tmp_path / "elsewhere"
     target.mkdir()
@@ -179,7 +190,9 @@ def test_other_commands_own_their_folders(fakes, tmp_path, capsys):
 
 def test_batch_folder_rules(fakes, tmp_path, capsys):
     batch = tmp_path / "b.toml"
-    batch.write_text(f'name = "b"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n"load.axial_force_N" = [1.0, 2.0]\n')
+    batch.write_text(
+        f'name = "b"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n"load.axial_force_N" = [1.0, 2.0]\n'
+    )
     out = tmp_path / "bo"
     out.mkdir()
     (out / "x.txt").write_text("x")
@@ -187,7 +200,7 @@ def test_batch_folder_rules(fakes, tmp_path, capsys):
     assert _one_line_error(capsys).startswith("--out: holds 1 file(s) ropefem did not write (x.txt)")
     assert _run(["batch", str(batch), "--out", str(out), "--workers", "0", "--overwrite"]) == 0
     assert (out / "x.txt").read_text() == "x"
-    assert _run(["batch", str(batch), "--out", str(out), "--workers", "0"]) == 0   # resumes its own folder
+    assert _run(["batch", str(batch), "--out", str(out), "--workers", "0"]) == 0  # resumes its own folder
     # a run folder is not a batch folder
     assert _run(["run", str(TINY), "--out", str(tmp_path / "r"), "--stages", "solve"]) == 0
     assert _run(["batch", str(batch), "--out", str(tmp_path / "r"), "--workers", "0"]) == 2
@@ -197,8 +210,10 @@ def test_batch_folder_rules(fakes, tmp_path, capsys):
 def test_batch_sweep_above_the_cap_is_refused_before_work(fakes, tmp_path, capsys):
     batch = tmp_path / "big.toml"
     values = ", ".join(str(float(i + 1)) for i in range(101))
-    batch.write_text(f'name = "big"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n'
-                     f'"load.axial_force_N" = [{values}]\n"strand.layers[0].lay_length_m" = [{values}]\n')
+    batch.write_text(
+        f'name = "big"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n'
+        f'"load.axial_force_N" = [{values}]\n"strand.layers[0].lay_length_m" = [{values}]\n'
+    )
     assert _run(["batch", str(batch), "--out", str(tmp_path / "o")]) == 2
     assert _one_line_error(capsys).startswith("sweep: sweep too large: '10201 cases'; allowed: at most 10000")
     assert not (tmp_path / "o").exists() and not (tmp_path / "cache").exists()
@@ -218,8 +233,11 @@ def test_input_paths_are_resolved_checked_and_reported(fakes, tmp_path, capsys):
     want = hashlib.sha256((work / "machines" / "m.toml").read_bytes()).hexdigest()
     assert res["inputs"] == {"machine_case": {"path": "machines/m.toml", "sha256": want}}
     os.mkfifo(work / "fifo")
-    for target, problem in (("machines", "is a folder"), ("/dev/null", "not a regular file"),
-                            ("fifo", "not a regular file")):
+    for target, problem in (
+        ("machines", "is a folder"),
+        ("/dev/null", "not a regular file"),
+        ("fifo", "not a regular file"),
+    ):
         case.write_text(re.sub(r'machine_case = "[^"]*"', f'machine_case = "{target}"', text))
         assert _run(["run", str(case), "--out", str(tmp_path / "o2")]) == 2
         assert _one_line_error(capsys).startswith(f"duty_cycle.machine_case: {problem}")
@@ -228,27 +246,43 @@ def test_input_paths_are_resolved_checked_and_reported(fakes, tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- concurrency, kills
 
+
 def _cli(args: list[str], env: dict[str, str], **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "ropefem", *args, "--quiet"], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "ropefem", *args, "--quiet"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 def _env(tmp_path: Path, fakes: Path, **extra: str) -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
-                ROPEFEM_STAGES="pipeline_fakes", ROPEFEM_FAKE_DIR=str(fakes), ROPEFEM_CACHE=str(tmp_path / "cache"),
-                **extra)
+    return dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+        ROPEFEM_STAGES="pipeline_fakes",
+        ROPEFEM_FAKE_DIR=str(fakes),
+        ROPEFEM_CACHE=str(tmp_path / "cache"),
+        **extra,
+    )
 
 
 def test_two_runs_on_one_folder_one_refuses(fakes, tmp_path):
     out = tmp_path / "out"
-    slow = _cli(["run", str(TINY), "--out", str(out), "--stages", "solve"], _env(tmp_path, fakes, ROPEFEM_FAKE_SLEEP="4"))
+    slow = _cli(
+        ["run", str(TINY), "--out", str(out), "--stages", "solve"], _env(tmp_path, fakes, ROPEFEM_FAKE_SLEEP="4")
+    )
     lock = tmp_path / ".out.ropefem-lock"
     t0 = time.monotonic()
     while not lock.exists() and time.monotonic() - t0 < 60:
         time.sleep(0.05)
     assert lock.exists()
-    second = _cli(["run", str(TINY), "--out", str(out), "--stages", "solve", "--set", "load.axial_force_N=5.0"],
-                  _env(tmp_path, fakes))
+    second = _cli(
+        ["run", str(TINY), "--out", str(out), "--stages", "solve", "--set", "load.axial_force_N=5.0"],
+        _env(tmp_path, fakes),
+    )
     _, err = second.communicate(timeout=120)
     assert second.returncode == 2 and "another ropefem process is writing this folder" in err, err
     assert slow.wait(timeout=120) == 0
@@ -264,13 +298,21 @@ def _complete(folder: Path) -> bool:
     listed = set(marker["files"]) | set(marker["kept"]) | {MARKER}
     if files != listed:
         return False
-    return all([(folder / f).lstat().st_size, (folder / f).lstat().st_mtime_ns] == st[:2]
-               for f, st in marker["files"].items())
+    return all(
+        [(folder / f).lstat().st_size, (folder / f).lstat().st_mtime_ns] == st[:2] for f, st in marker["files"].items()
+    )
 
 
-@pytest.mark.parametrize("point, exchange", [("publish:before-exchange", "1"), ("publish:after-exchange", "1"),
-                                             ("publish:removing-old", "1"), ("publish:between-renames", "0"),
-                                             ("publish:after-exchange", "0")])
+@pytest.mark.parametrize(
+    "point, exchange",
+    [
+        ("publish:before-exchange", "1"),
+        ("publish:after-exchange", "1"),
+        ("publish:removing-old", "1"),
+        ("publish:between-renames", "0"),
+        ("publish:after-exchange", "0"),
+    ],
+)
 def test_sigkill_while_publishing_leaves_old_or_new(fakes, tmp_path, point, exchange):
     out = tmp_path / "out"
     out.mkdir()
@@ -278,10 +320,12 @@ def test_sigkill_while_publishing_leaves_old_or_new(fakes, tmp_path, point, exch
     base = ["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render", "--overwrite"]
     first = _cli(base, _env(tmp_path, fakes))
     assert first.wait(timeout=120) == 0, first.stderr.read() if first.stderr else ""
-    killed = _cli([*base, "--set", "load.axial_force_N=2000"],
-                  _env(tmp_path, fakes, ROPEFEM_FAULT=point, ROPEFEM_RENAME_EXCHANGE=exchange))
+    killed = _cli(
+        [*base, "--set", "load.axial_force_N=2000"],
+        _env(tmp_path, fakes, ROPEFEM_FAULT=point, ROPEFEM_RENAME_EXCHANGE=exchange),
+    )
     assert killed.wait(timeout=120) == -9
-    if point == "publish:between-renames":   # the fallback's one gap: the next command restores it
+    if point == "publish:between-renames":  # the fallback's one gap: the next command restores it
         assert not out.exists()
         from ropefem.folders import recover
 
@@ -298,6 +342,7 @@ def test_sigkill_while_publishing_leaves_old_or_new(fakes, tmp_path, point, exch
 
 # ----------------------------------------------------------------------------- cache, disk
 
+
 def test_damaged_cache_entry_is_rebuilt(fakes, tmp_path):
     out = tmp_path / "o"
     assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
@@ -306,12 +351,12 @@ def test_damaged_cache_entry_is_rebuilt(fakes, tmp_path):
     assert solves() == 1
     entry = next((tmp_path / "cache" / "solutions").iterdir())
     assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
-    assert solves() == 1                                   # intact: reused
+    assert solves() == 1  # intact: reused
     vtu = entry / "solution.vtu"
-    os.unlink(vtu)                                         # the output folder holds a link of it
+    os.unlink(vtu)  # the output folder holds a link of it
     vtu.write_bytes(b"truncated")
     assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
-    assert solves() == 2                                   # altered: rebuilt, not used
+    assert solves() == 2  # altered: rebuilt, not used
     (entry / "results.json").write_text((entry / "results.json").read_text().replace("1000", "1001"))
     assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
     assert solves() == 3
@@ -338,8 +383,14 @@ def test_full_disk_injected_leaves_no_half_written_files(fakes, tmp_path, monkey
     err = capsys.readouterr().err.strip()
     assert rc == 1 and "\n" not in err and "No space left on device" in err and "Traceback" not in err, err
     assert not out.exists()
-    leftovers = [rel for rel in snapshot(tmp_path) if rel not in before and "/." in "/" + rel
-                 and not rel.endswith((".ropefem-cache.json",)) and "/locks/" not in "/" + rel + "/"]
+    leftovers = [
+        rel
+        for rel in snapshot(tmp_path)
+        if rel not in before
+        and "/." in "/" + rel
+        and not rel.endswith((".ropefem-cache.json",))
+        and "/locks/" not in "/" + rel + "/"
+    ]
     assert leftovers == [], leftovers
 
 
@@ -355,9 +406,25 @@ def small_disk(tmp_path):
 
 
 def _run_on(mnt: Path, tmp_path: Path, fakes: Path, **env: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ropefem", "run", str(TINY_DUTY), "--out", str(mnt / "out"),
-                           "--cache", str(mnt / "cache"), "--quiet"], capture_output=True, text=True,
-                          env=_env(tmp_path, fakes, **env), timeout=300, cwd=tmp_path)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ropefem",
+            "run",
+            str(TINY_DUTY),
+            "--out",
+            str(mnt / "out"),
+            "--cache",
+            str(mnt / "cache"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        env=_env(tmp_path, fakes, **env),
+        timeout=300,
+        cwd=tmp_path,
+    )
 
 
 def test_small_disk_is_refused_before_work(fakes, tmp_path, small_disk):
@@ -374,8 +441,11 @@ def test_disk_full_while_writing_leaves_no_partial_file(fakes, tmp_path, small_d
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and len(lines) == 1 and "No space left on device" in lines[0], proc.stderr
     assert not (small_disk / "out").exists()
-    partial = [p for p in small_disk.rglob("*") if p.is_file() and p.name.startswith(".")
-               and p.name not in (".ropefem-cache.json", ".ropefem-entry.json")]
+    partial = [
+        p
+        for p in small_disk.rglob("*")
+        if p.is_file() and p.name.startswith(".") and p.name not in (".ropefem-cache.json", ".ropefem-entry.json")
+    ]
     staging = [p for p in small_disk.rglob("*") if ".ropefem-tmp-" in p.name or "-lock" in p.name]
     assert partial == [] and staging == [], (partial, staging)
 
@@ -394,5 +464,11 @@ def test_clean_removes_only_what_ropefem_wrote(fakes, tmp_path, monkeypatch):
     (tmp_path / "cache" / "mine.txt").write_text("x")
     assert main(["clean", "results", str(tmp_path / "cache")]) == 0
     left = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
-    assert left == ["bt.toml", "cache/mine.txt", "fake/meshes.log", "fake/solves.log", "results/a/mine.csv",
-                    "results/notes.txt"], left
+    assert left == [
+        "bt.toml",
+        "cache/mine.txt",
+        "fake/meshes.log",
+        "fake/solves.log",
+        "results/a/mine.csv",
+        "results/notes.txt",
+    ], left

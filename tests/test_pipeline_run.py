@@ -4,6 +4,7 @@ Most tests run the pipeline machinery with the stand-in stages of ``pipeline_fak
 and independent of the other stages' progress); ``test_real_stages_deterministic`` runs the
 real geometry + FE stages on a tiny P1 strand.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,9 +27,19 @@ def test_run_full_pipeline_layout(fakes, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(out), "--quiet"]) == 0
     printed = capsys.readouterr().out
-    for name in ("results.json", "timings.json", "report.md", "report.html", "dynamics/loads.csv",
-                 "dynamics/loads.png", "mesh/mesh.json", "fatigue/fatigue.json", "figures/von_mises.png",
-                 "figures/section.png", "figures/layers.png"):
+    for name in (
+        "results.json",
+        "timings.json",
+        "report.md",
+        "report.html",
+        "dynamics/loads.csv",
+        "dynamics/loads.png",
+        "mesh/mesh.json",
+        "fatigue/fatigue.json",
+        "figures/von_mises.png",
+        "figures/section.png",
+        "figures/layers.png",
+    ):
         assert (out / name).is_file(), name
     res = json.loads((out / "results.json").read_text())
     # the fake load_levels asks for 3 levels: 0.25, 0.5 and 1.0 x 1 % of the peak drag tension (9e5 N)
@@ -36,12 +47,12 @@ def test_run_full_pipeline_layout(fakes, tmp_path, capsys):
     for lv in res["levels"]:
         assert (out / lv["dir"] / "solution.vtu").is_file()
     assert res["fatigue"]["summary"]["min_safety_factor"] == 1.5
-    assert "time_s" not in json.dumps(res)              # timings live in timings.json only
-    assert str(tmp_path) not in json.dumps(res)         # no machine-specific paths
+    assert "time_s" not in json.dumps(res)  # timings live in timings.json only
+    assert str(tmp_path) not in json.dumps(res)  # no machine-specific paths
     report = (out / "report.md").read_text()
     assert "![" in report and "figures/von_mises.png" in report and "| layer |" in report
     assert "max von Mises at top level (MPa)" in printed  # summary table on the terminal
-    assert not list(tmp_path.glob(".out.ropefem-*"))          # staging folder published, not left behind
+    assert not list(tmp_path.glob(".out.ropefem-*"))  # staging folder published, not left behind
 
 
 def test_rerun_reuses_cache_and_is_byte_identical(fakes, tmp_path):
@@ -50,7 +61,7 @@ def test_rerun_reuses_cache_and_is_byte_identical(fakes, tmp_path):
     n_first = _solves(fakes)
     assert n_first == 3
     assert main(["run", str(DATA / "tiny-duty.toml"), "--out", str(b), "--quiet", "--no-render"]) == 0
-    assert _solves(fakes) == n_first                      # every level's solution came from the cache
+    assert _solves(fakes) == n_first  # every level's solution came from the cache
     assert (a / "results.json").read_bytes() == (b / "results.json").read_bytes()
     timings = json.loads((b / "timings.json").read_text())
     assert len(timings["cache_hits"]) == 3
@@ -102,8 +113,8 @@ def test_quiet_mode_prints_no_progress(fakes, tmp_path, capsys, monkeypatch):
 
 def test_real_stages_deterministic(tmp_path, monkeypatch):
     """Real geometry + FE on the tiny P1 strand, twice with separate caches: identical bytes."""
-    from ropefem.pipeline import check_stages
     from ropefem.case import load_case
+    from ropefem.pipeline import check_stages
 
     case = load_case(DATA / "tiny.toml")
     check_stages(case, "solve")  # every stage is built: a missing one is a failure, not a skip
@@ -123,7 +134,9 @@ def test_real_stages_deterministic(tmp_path, monkeypatch):
         layer = strand["layers"][0]
         r_helix = (strand["core_diameter_m"] + layer["wire_diameter_m"]) / 2 + layer["radial_gap_m"]
         cos_a = math.cos(math.atan(2 * math.pi * r_helix / layer["lay_length_m"]))
-        area = math.pi / 4 * (strand["core_diameter_m"] ** 2 + layer["n_wires"] * layer["wire_diameter_m"] ** 2 * cos_a ** 3)
+        area = (
+            math.pi / 4 * (strand["core_diameter_m"] ** 2 + layer["n_wires"] * layer["wire_diameter_m"] ** 2 * cos_a**3)
+        )
         eps_ref = 1000.0 / (case["material"]["youngs_modulus_Pa"] * area)
         assert lv["axial_strain"] == pytest.approx(eps_ref, rel=0.15)
     assert outs[0] == outs[1]
@@ -133,12 +146,24 @@ def test_set_overrides_are_validated(fakes, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--set", "bogus.key=1"]) == 2
     assert capsys.readouterr().err.startswith("error: --set bogus.key: unknown case key")
-    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet",
-                 "--set", "load.axial_force_N=-5"]) == 2
+    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--set", "load.axial_force_N=-5"]) == 2
     assert capsys.readouterr().err.startswith("error: load.axial_force_N: out of range")
     assert not out.exists()
-    assert main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet", "--no-render",
-                 "--set", "load.axial_force_N=2500.0"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(DATA / "tiny.toml"),
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-render",
+                "--set",
+                "load.axial_force_N=2500.0",
+            ]
+        )
+        == 0
+    )
     res = json.loads((out / "results.json").read_text())
     assert res["levels"][0]["axial_force_N"] == 2500.0
 
@@ -164,16 +189,26 @@ def test_real_full_pipeline_with_load_history(tmp_path, monkeypatch):
     for run in ("a", "b"):
         monkeypatch.setenv("ROPEFEM_CACHE", str(tmp_path / f"cache-{run}"))
         out = tmp_path / run
-        args = ["run", str(DATA / "tiny-csv.toml"), "--out", str(out), "--quiet"] + (["--no-render"] if run == "b" else [])
+        args = ["run", str(DATA / "tiny-csv.toml"), "--out", str(out), "--quiet"] + (
+            ["--no-render"] if run == "b" else []
+        )
         assert main(args) == 0
         blobs.append((out / "results.json").read_bytes())
     a = tmp_path / "a"
     res = json.loads(blobs[0])
     assert len(res["levels"]) == 2 and all(lv["converged"] for lv in res["levels"])
-    for name in ("fatigue/fatigue.json", "dynamics/loads.csv", "mesh/mesh.vtu", "figures/von_mises.png",
-                 "figures/section.png", "figures/layers.png", "report.html"):
+    for name in (
+        "fatigue/fatigue.json",
+        "dynamics/loads.csv",
+        "mesh/mesh.vtu",
+        "figures/von_mises.png",
+        "figures/section.png",
+        "figures/layers.png",
+        "report.html",
+    ):
         assert (a / name).is_file(), name
     import csv
+
     with open(DATA / "loads-small.csv") as fh:
         peak = max(float(r["drag_tension_N"]) for r in csv.DictReader(fh))
     assert res["fatigue"]["summary"]["peak_rope_tension_N"] == pytest.approx(peak, rel=1e-9)

@@ -1,4 +1,5 @@
 """The README's case-file reference is the validators' own output (`ropefem spec`), not a copy that can drift."""
+
 import re
 from pathlib import Path
 

@@ -1,4 +1,5 @@
 """Costello's strand theory (ropefem.reference.costello) against limits it must reproduce."""
+
 import math
 
 import pytest

@@ -1,5 +1,6 @@
 """Costello's strand on a model's section areas (SimpleStrand core_area_scale /
 helical_area_scale, ropefem.reference.costello) against limits it must reproduce."""
+
 import math
 
 import pytest
@@ -20,7 +21,7 @@ def test_parallel_wire_limit_uses_the_scaled_areas():
     # beta -> 0: 7 parallel bars, F/eps = E (s1 A1 + 6 s2 A2) exactly (fixed ends)
     s1, s2 = 0.93, 0.91
     s = SimpleStrand(R1, R2, 6, 1e-6, E=E, core_area_scale=s1, helical_area_scale=s2)
-    assert s.axial_stiffness_N("fixed") == pytest.approx(E * math.pi * (s1 * R1 ** 2 + 6 * s2 * R2 ** 2), rel=1e-6)
+    assert s.axial_stiffness_N("fixed") == pytest.approx(E * math.pi * (s1 * R1**2 + 6 * s2 * R2**2), rel=1e-6)
 
 
 def test_fixed_ends_scale_with_the_area():

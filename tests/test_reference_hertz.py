@@ -1,4 +1,5 @@
 """Hertz reference module (ropefem.reference.hertz) against independent closed forms."""
+
 import math
 
 import numpy as np
@@ -16,7 +17,7 @@ def test_line_contact_force_balance_and_half_width():
     assert np.trapezoid(lc.pressure(x), x) == pytest.approx(P, rel=1e-4)
     R = 1 / (1 / R1 + 1 / R2)
     Es = effective_modulus(E, nu, E, nu)
-    assert Es == pytest.approx(E / (2 * (1 - nu ** 2)), rel=1e-12)
+    assert Es == pytest.approx(E / (2 * (1 - nu**2)), rel=1e-12)
     assert lc.half_width_m == pytest.approx(math.sqrt(4 * P * R / (math.pi * Es)), rel=1e-12)
 
 
@@ -28,9 +29,9 @@ def test_line_contact_subsurface_maximum():
     for nu in (0.25, 0.3, 0.35):
         lc = line_contact(1e5, 2e-3, 2e-3, 200e9, nu)
         assert lc.max_von_mises_Pa / lc.peak_pressure_Pa == pytest.approx(
-            1 / (1.164 + 2.975 * nu - 2.906 * nu ** 2), rel=0.01)
-        assert lc.depth_max_von_mises_m / lc.half_width_m == pytest.approx(
-            0.223 + 2.321 * nu - 2.397 * nu ** 2, rel=0.02)
+            1 / (1.164 + 2.975 * nu - 2.906 * nu**2), rel=0.01
+        )
+        assert lc.depth_max_von_mises_m / lc.half_width_m == pytest.approx(0.223 + 2.321 * nu - 2.397 * nu**2, rel=0.02)
     lc = line_contact(1e5, 2e-3, 2e-3, 200e9, 0.3)
     assert lc.max_shear_Pa / lc.peak_pressure_Pa == pytest.approx(0.300, abs=0.002)
 

@@ -1,14 +1,20 @@
 """Offscreen rendering (no display): PNGs of the fixed size, not blank, deterministic cameras."""
+
 from __future__ import annotations
 
+import os
+
 import numpy as np
+import pipeline_fakes as fakes
 import pytest
 
-import pipeline_fakes as fakes
 from ropefem.render import WINDOW_SIZE, local_axis, render_solution, setup_offscreen
 
-CASE = {"strand": {"core_diameter_m": 0.002, "layers": [{"n_wires": 6, "wire_diameter_m": 0.0019}]},
-        "placement": {"kind": "straight", "length_m": 0.01}, "material": {"yield_strength_Pa": 1.5e9}}
+CASE = {
+    "strand": {"core_diameter_m": 0.002, "layers": [{"n_wires": 6, "wire_diameter_m": 0.0019}]},
+    "placement": {"kind": "straight", "length_m": 0.01},
+    "material": {"yield_strength_Pa": 1.5e9},
+}
 
 
 @pytest.fixture(scope="module")
@@ -20,8 +26,17 @@ def rendered(tmp_path_factory):
 
 
 def test_backend_is_offscreen():
-    assert setup_offscreen() in ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow", "default")
+    """EGL where libEGL is installed (make's sysdeps install it), else OSMesa; never the default
+    (X11) window, which needs a display."""
+    import ctypes.util
+
+    if not (ctypes.util.find_library("EGL") or ctypes.util.find_library("OSMesa")) and (
+        "VTK_DEFAULT_OPENGL_WINDOW" not in os.environ
+    ):
+        pytest.skip("neither libEGL nor libOSMesa on this machine")
+    assert setup_offscreen() in ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
     import pyvista as pv
+
     assert pv.OFF_SCREEN is True
 
 
@@ -35,13 +50,12 @@ def test_pngs_right_size_and_not_blank(rendered):
         assert img.shape == (WINDOW_SIZE[1], WINDOW_SIZE[0], 3), p.name
         colours = np.unique(img.reshape(-1, 3), axis=0)
         assert len(colours) > 50, f"{p.name}: only {len(colours)} colours"
-        background = np.all(img == 255, axis=2).mean()      # white background
+        background = np.all(img == 255, axis=2).mean()  # white background
         assert 0.05 < 1 - background, f"{p.name}: {100 * (1 - background):.1f} % drawn"
 
 
 def test_local_axis_of_a_straight_strand(rendered):
     """The fake strand's wires run along z: the section normal must be the z axis."""
-    import pyvista as pv
 
     mesh, _ = rendered
     axis = local_axis(mesh.grid, np.array([0.0, 0.0, 0.005]), mesh.info)

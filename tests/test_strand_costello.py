@@ -10,12 +10,12 @@ the true circles, where the curvature-corrected contact acts).  The strain is ta
 core's displacement at L/4 and 3L/4 (``axial_strain_mid``).
 
 * Fixed ends (end-plate rotation prevented), P1, ~3 elements per wire diameter, 60 mm:
-  F/eps and the core's share within 3 % of Costello (issue 3), end torque within 5 %.
+  F/eps and the core's share within 3 % of Costello, end torque within 5 %.
 * Free ends (torque-free end plate).  The rigid end plates hold every wire's end section: no
   unwinding of a wire relative to the plate, no Poisson contraction there.  A model much
   shorter than a lay length is therefore partly restrained against unwinding over its whole
   length, and only a model of about one lay length (115 mm) reproduces the infinite strand
-  of Costello's free-end theory: that comparison, within the issue's 3 %, is in ``make verify``
+  of Costello's free-end theory: that comparison, within 3 %, is in ``make verify``
   (bench/verify_convergence.py: P2, 2.5 el/diam, 91 k DOFs, several minutes; measured numbers
   in docs/verification.md).  This default test runs the short model (P2, 2.5 el/diam, 20 mm,
   within the time budget) and asserts what the physics of a partly restrained strand implies:
@@ -23,6 +23,7 @@ core's displacement at L/4 and 3L/4 (``axial_strain_mid``).
   rotation-fixed values (3 % allowance for the discretisation), the strand unwinds, the plate
   torque is zero and the section forces add up to the applied force.
 """
+
 import copy
 from pathlib import Path
 
@@ -45,9 +46,17 @@ def costello_on_mesh(case, info):
     w = info["wires"]
     s_core = w[0]["volume_m3"] / w[0]["analytic_volume_m3"]
     s_hel = sum(x["volume_m3"] for x in w[1:]) / sum(x["analytic_volume_m3"] for x in w[1:])
-    return SimpleStrand(w[0]["diameter_m"] / 2, w[1]["diameter_m"] / 2, len(w) - 1, w[1]["lay_angle_rad"],
-                        E=case["material"]["youngs_modulus_Pa"], nu=case["material"]["poisson_ratio"],
-                        helix_radius_m=w[1]["helix_radius_m"], core_area_scale=s_core, helical_area_scale=s_hel)
+    return SimpleStrand(
+        w[0]["diameter_m"] / 2,
+        w[1]["diameter_m"] / 2,
+        len(w) - 1,
+        w[1]["lay_angle_rad"],
+        E=case["material"]["youngs_modulus_Pa"],
+        nu=case["material"]["poisson_ratio"],
+        helix_radius_m=w[1]["helix_radius_m"],
+        core_area_scale=s_core,
+        helical_area_scale=s_hel,
+    )
 
 
 @pytest.mark.parametrize("end_rotation", ["fixed", "free"])
@@ -87,4 +96,4 @@ def test_strand_stiffness_and_core_share(tmp_path, end_rotation):
         assert (1 - TOL) * FORCE_N / free.axial_strain < k_fe < (1 + TOL) * FORCE_N / fixed.axial_strain
         assert (1 - TOL) * fixed.core_share < share < (1 + TOL) * free.core_share
         twist = r["end_rotation_rad"] / r["strand_length_m"]
-        assert (1 + TOL) * free.twist_rad_per_m < twist < 0      # unwinds, less than the free strand
+        assert (1 + TOL) * free.twist_rad_per_m < twist < 0  # unwinds, less than the free strand

@@ -9,6 +9,7 @@ shortened to 0.1 m (still 20 outer-wire diameters) to keep the test fast.
 The comparison of the resulting wire stress with the quoted 770 MPa is in docs/verification.md
 (a quoted number, not a checkable reference: the seed does not give its wire sizes).
 """
+
 from pathlib import Path
 
 import pytest
@@ -31,10 +32,20 @@ def test_seed_strand_85kN_wire_forces_vs_costello(tmp_path):
     r = solve_case(case, mesh, axial_force_N=85e3, progress=False).results
     assert r["converged"]
     w = mesh.info["wires"]
-    ref = SimpleStrand(w[0]["diameter_m"] / 2, w[1]["diameter_m"] / 2, 6, w[1]["lay_angle_rad"],
-                       E=case["material"]["youngs_modulus_Pa"], nu=case["material"]["poisson_ratio"]).response(85e3)
-    share = [(ref.core_force_N if x["layer"] == 0 else (ref.axial_force_N - ref.core_force_N) / 6)
-             * x["volume_m3"] / x["analytic_volume_m3"] for x in w]
+    ref = SimpleStrand(
+        w[0]["diameter_m"] / 2,
+        w[1]["diameter_m"] / 2,
+        6,
+        w[1]["lay_angle_rad"],
+        E=case["material"]["youngs_modulus_Pa"],
+        nu=case["material"]["poisson_ratio"],
+    ).response(85e3)
+    share = [
+        (ref.core_force_N if x["layer"] == 0 else (ref.axial_force_N - ref.core_force_N) / 6)
+        * x["volume_m3"]
+        / x["analytic_volume_m3"]
+        for x in w
+    ]
     for fe, s_i in zip(r["wires"], share):
         assert fe["axial_force_N"] == pytest.approx(85e3 * s_i / sum(share), rel=0.03), fe["name"]
     # the equivalent stress in the middle of the wires is a result only below yield (flagged otherwise)

@@ -15,7 +15,7 @@ span the wire takes the sheave's curvature, so its bending stress is the thin-ro
   nor the restraint of a wire by the core and its neighbours (see docs/verification.md §6).
   beta = 30 deg makes cos^2(beta) = 0.75 distinguishable, at the 5 % tolerance, from the
   straight-wire value 1 and from cos(beta) = 0.87.
-Tolerance 5 % (issue 3).
+Tolerance 5 %.
 
 Set-up (small rotations, end slope < 0.1 rad): wire of radius r along x, ends pushed down by
 delta (uniform u_y on each end face - pinned, free to rotate), sheave cylinder of radius rho,
@@ -23,6 +23,7 @@ axis (-sin beta, 0, cos beta), touching the wire at mid-length.  Beam theory wit
 centreline bend radius Rc = (rho + r) / cos^2(beta) along the wire: contact over |x - L/2| < c
 with constant moment E I / Rc; delta = [c^2/2 + c a + a^2/3] / Rc, a = L/2 - c (c = 20 mm).
 """
+
 import math
 
 import numpy as np
@@ -56,12 +57,13 @@ def wire():
 def test_wire_over_sheave_bending_stress(wire, beta_deg):
     m, bd, basis, K = wire
     beta = math.radians(beta_deg)
-    Rc = (rho + r) / math.cos(beta) ** 2          # centreline bend radius along the wire
-    delta = (c ** 2 / 2 + c * a + a ** 2 / 3) / Rc
+    Rc = (rho + r) / math.cos(beta) ** 2  # centreline bend radius along the wire
+    delta = (c**2 / 2 + c * a + a**2 / 3) / Rc
     lateral = bd["other"]
     sheave = RigidCylinder(center=(L / 2, -(rho + r), 0.0), axis=(-math.sin(beta), 0.0, math.cos(beta)), radius_m=rho)
-    rows = build_rigid(m, basis, Surface("wire", 0, lateral, E, NU, r), sheave, search_m=3 * delta,
-                       penalty_factor=10.0, order=2)
+    rows = build_rigid(
+        m, basis, Surface("wire", 0, lateral, E, NU, r), sheave, search_m=3 * delta, penalty_factor=10.0, order=2
+    )
     op = assemble_operator([rows], basis.N)
     ends = np.concatenate([bd["end0"], bd["end1"]])
     uy = basis.get_dofs(ends).all("u^2")
@@ -84,7 +86,7 @@ def test_wire_over_sheave_bending_stress(wire, beta_deg):
     # bending stress: slope of sigma_xx across the section times r (least squares in y, z)
     A = np.c_[np.ones(span.sum()), X[span, 1], X[span, 2]]
     coef = np.linalg.lstsq(A, sxx[span], rcond=None)[0]
-    sigma_b = coef[1] * r           # tension on the top fibre (away from the sheave), compression below
+    sigma_b = coef[1] * r  # tension on the top fibre (away from the sheave), compression below
     if beta_deg == 0.0:
         ref = bending_stress_straight(E, 2 * r, 2 * (rho + r))
     else:

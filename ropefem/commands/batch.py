@@ -4,6 +4,7 @@ Every expanded case is validated first (one line, exit 2, nothing written).  Exi
 every case finished, 1 when some failed after their retries (listed, and in the manifest),
 3 when a stage is missing from this build.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,10 +17,18 @@ from . import add_output_arguments
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("batch", help="batch file (TOML): base_case + [sweep]")
     add_output_arguments(p, required=False, default="results/batch-<name>")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="use this running dask scheduler instead of an embedded local cluster")
-    p.add_argument("--workers", type=int, default=2,
-                   help="local worker processes, one thread each (default 2; 0 = serial, no dask)")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="use this running dask scheduler instead of an embedded local cluster",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="local worker processes, one thread each (default 2; 0 = serial, no dask)",
+    )
     p.add_argument("--dashboard", action="store_true", help="serve the dask dashboard on :8787")
     p.add_argument("--cache", default=None, help="artifact cache folder (default $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--quiet", action="store_true", help="no progress bars (also ROPEFEM_QUIET=1)")
@@ -40,14 +49,23 @@ def run(args: argparse.Namespace) -> int:
     batch = load_batch(args.batch)
     out = Path(args.out) if args.out else Path("results") / f"batch-{batch.name}"
     try:
-        res = run_batch(batch, out, scheduler=args.scheduler, workers=args.workers, dashboard=args.dashboard,
-                        cache_dir=args.cache, overwrite=args.overwrite)
+        res = run_batch(
+            batch,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            dashboard=args.dashboard,
+            cache_dir=args.cache,
+            overwrite=args.overwrite,
+        )
     except StageUnavailable as exc:
         print(f"ropefem batch: {exc}", file=sys.stderr)
         return 3
     counts = {s: sum(1 for v in res.status.values() if v == s) for s in ("done", "failed", "pending")}
-    print(f"batch {batch.name}: {counts['done']} done ({len(res.ran)} run now, {len(res.skipped)} finished before), "
-          f"{counts['failed']} failed, {counts['pending']} pending; {res.wall_s:.1f} s")
+    print(
+        f"batch {batch.name}: {counts['done']} done ({len(res.ran)} run now, {len(res.skipped)} finished before), "
+        f"{counts['failed']} failed, {counts['pending']} pending; {res.wall_s:.1f} s"
+    )
     for cid, msg in sorted(res.failed.items()):
         print(f"  failed {cid}: {msg}")
     print(f"summary: {res.summary_csv}" + (f"; plots: {', '.join(str(p) for p in res.plots)}" if res.plots else ""))

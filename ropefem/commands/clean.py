@@ -4,6 +4,7 @@ An output folder loses the files its marker lists (a batch folder its own files 
 cache its entries; folders inside an unmarked folder (``results/``) are cleaned by their own
 markers.  What is left (files ropefem did not write) is listed.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..cache import CACHE_MARKER, remove_cache
-    from ..folders import remove_owned, refused_place
+    from ..folders import refused_place, remove_owned
     from ..schema import CaseError
 
     left: list[str] = []

@@ -3,9 +3,11 @@
 Writes ``loads.csv`` (the LoadHistory), ``dynamics.json`` (peaks with times, limits, flags) and
 ``loads.png``.  The machine case is validated before anything is written.
 """
+
 from __future__ import annotations
 
 import argparse
+
 from . import add_output_arguments
 
 DYNAMICS_WRITES = ("loads.csv", "dynamics.json", "loads.png")
@@ -24,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.quiet:
         set_quiet(True)
-    case = load_machine_case(args.case)          # CaseError -> exit code 2, nothing written
+    case = load_machine_case(args.case)  # CaseError -> exit code 2, nothing written
     claim = claim_output(args.out, "dynamics", overwrite=args.overwrite, writes=DYNAMICS_WRITES)
     from dynamics import simulate
     from dynamics.results import write_outputs
@@ -33,9 +35,11 @@ def run(args: argparse.Namespace) -> int:
     with output_folder(claim, case=case.get("name", "")) as tmp:
         s = write_outputs(h, tmp)
     pk = s["peaks"]
-    status(f"peak drag {pk['drag_tension_N']['value'] / 1e3:.1f} kN at {pk['drag_tension_N']['t_s']:.2f} s, "
-           f"peak hoist {pk['hoist_tension_N']['value'] / 1e3:.1f} kN at {pk['hoist_tension_N']['t_s']:.2f} s, "
-           f"peak swing torque {abs(pk['swing_torque_Nm']['value']) / 1e6:.2f} MN m")
+    status(
+        f"peak drag {pk['drag_tension_N']['value'] / 1e3:.1f} kN at {pk['drag_tension_N']['t_s']:.2f} s, "
+        f"peak hoist {pk['hoist_tension_N']['value'] / 1e3:.1f} kN at {pk['hoist_tension_N']['t_s']:.2f} s, "
+        f"peak swing torque {abs(pk['swing_torque_Nm']['value']) / 1e6:.2f} MN m"
+    )
     for f in s["flags"]:
         status(f"FLAG: {f}")
     status(f"wrote {args.out}/loads.csv, dynamics.json, loads.png")

@@ -5,6 +5,7 @@ if it would break or nominally yield the strand), and only then mesh, solve the 
 load levels and write outputs.  The stages it calls (dynamics, geometry, FE) are imported
 lazily.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,10 +33,11 @@ def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
     if loads:
         refuse_special(Path(loads), "--loads", loads)
         return _read_loads_csv(Path(loads).resolve())
-    source = load_source(case)       # paths resolved and checked, the machine case validated
+    source = load_source(case)  # paths resolved and checked, the machine case validated
     if source is None:
-        raise CaseError("duty_cycle.machine_case", "", "a machine case file or duty_cycle.loads_csv",
-                        "no load history given:")
+        raise CaseError(
+            "duty_cycle.machine_case", "", "a machine case file or duty_cycle.loads_csv", "no load history given:"
+        )
     if source["kind"] == "csv":
         return _read_loads_csv(Path(source["_path"]))
     return _simulate()(source["machine"], progress=show)
@@ -69,11 +71,12 @@ def run(args: argparse.Namespace) -> int:
     case = load_case(args.case)
     claim = claim_output(args.out, "fatigue", overwrite=args.overwrite, writes=FATIGUE_WRITES)
     history = _history(case, args.loads, show)
-    levels = load_levels(case, history)            # CaseError here stops before any output
+    levels = load_levels(case, history)  # CaseError here stops before any output
     status(f"fatigue: FE at {len(levels)} model-strand tensions {', '.join(f'{t:.4g}' for t in levels)} N")
 
     from geometry import build_mesh
     from ropefem.fem import solve_case
+
     cache = Path(args.cache) if args.cache else None
     mesh = build_mesh(case, cache_dir=cache, progress=show)
     solutions, warm = {}, {}
@@ -89,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
         status("fatigue: no wire life reported (elastic hot-spot stresses above yield); see fatigue.json flags")
     else:
         life = g["life_duty_cycles"]
-        status(f"fatigue: governing {g['wire']}: life {'infinite' if life is None else f'{life:.4g} duty cycles'}, "
-               f"min safety factor {g['min_safety_factor']}; wrote {out / 'fatigue.json'}")
+        status(
+            f"fatigue: governing {g['wire']}: life {'infinite' if life is None else f'{life:.4g} duty cycles'}, "
+            f"min safety factor {g['min_safety_factor']}; wrote {out / 'fatigue.json'}"
+        )
     return 0

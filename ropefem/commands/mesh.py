@@ -1,11 +1,11 @@
 """``ropefem mesh CASE.toml --out DIR``: build and mesh a strand (straight or over a sheave)."""
+
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
 from . import add_output_arguments
-
 
 MESH_WRITES = ("mesh.msh", "mesh.vtu", "mesh_p2.npz", "mesh.json")
 
@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.quiet:
         set_quiet(True)
-    case = load_case(args.case)          # validates everything (exit 2) before any output
+    case = load_case(args.case)  # validates everything (exit 2) before any output
     claim = claim_output(args.out, "mesh", overwrite=args.overwrite, writes=MESH_WRITES)
     from geometry import build_mesh
 
@@ -37,10 +37,14 @@ def run(args: argparse.Namespace) -> int:
     vol2 = i["quadratic_geometry"]["max_volume_rel_error"] * 100
     cad = i["max_cad_volume_rel_error"] * 100
     gap = "n/a" if i["min_clearance_m"] is None else f"{i['min_clearance_m'] * 1e6:.2f} um"
-    print(f"{i['case']}: {i['n_wires']} wires{' + sheave' if 'sheave' in i else ''}, "
-          f"{i['n_elements']} tets, {i['n_nodes']} nodes, SICN min {i['quality']['min_sicn']:.3f} "
-          f"mean {i['quality']['mean_sicn']:.3f}")
-    print(f"  min in-layer clearance {gap}; largest wire volume error: linear mesh {vol:.2f} %, "
-          f"curved (order=2) mesh {vol2:.3f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s")
+    print(
+        f"{i['case']}: {i['n_wires']} wires{' + sheave' if 'sheave' in i else ''}, "
+        f"{i['n_elements']} tets, {i['n_nodes']} nodes, SICN min {i['quality']['min_sicn']:.3f} "
+        f"mean {i['quality']['mean_sicn']:.3f}"
+    )
+    print(
+        f"  min in-layer clearance {gap}; largest wire volume error: linear mesh {vol:.2f} %, "
+        f"curved (order=2) mesh {vol2:.3f} %, CAD {cad:.1e} %; {i['time_s']:.1f} s"
+    )
     print(f"  wrote {out / 'mesh.msh'}, {out / 'mesh.vtu'}, {out / 'mesh_p2.npz'}, {out / 'mesh.json'}")
     return 0

@@ -7,6 +7,7 @@ stops the run with exit code 3 and a message naming it; a stage that fails while
 The output folder must be new, empty or written by ropefem (``--overwrite``: also beside other
 files, which are kept); see :mod:`ropefem.folders`.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,17 +24,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines (also ROPEFEM_QUIET=1)")
     p.add_argument("--cache", default=None, help="artifact cache folder (default $ROPEFEM_CACHE or .ropefem-cache)")
     p.add_argument("--no-render", action="store_true", help="skip the PNG renders")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a case key, e.g. --set fatigue.n_load_levels=3 --set solver.order=1 (repeatable)")
-    p.add_argument("--stages", choices=("full", "solve"), default="full",
-                   help="full pipeline (default) or mesh + one solve at load.axial_force_N")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a case key, e.g. --set fatigue.n_load_levels=3 --set solver.order=1 (repeatable)",
+    )
+    p.add_argument(
+        "--stages",
+        choices=("full", "solve"),
+        default="full",
+        help="full pipeline (default) or mesh + one solve at load.axial_force_N",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from .. import pipeline
     from ..batch import load_case_with
     from ..folders import claim_output
     from ..progress import quiet, set_quiet
-    from .. import pipeline
     from ..report import summary_table
 
     if args.quiet:
@@ -43,8 +53,15 @@ def run(args: argparse.Namespace) -> int:
     claim = claim_output(out, "run", overwrite=args.overwrite, writes=pipeline.RUN_WRITES)  # before any work
     try:
         prep = pipeline.prepare(case, args.stages, args.cache, progress=not quiet())
-        res = pipeline.run_case(case, claim, stages=args.stages, cache_dir=args.cache, render=not args.no_render,
-                                progress=not quiet(), prepared=prep)
+        res = pipeline.run_case(
+            case,
+            claim,
+            stages=args.stages,
+            cache_dir=args.cache,
+            render=not args.no_render,
+            progress=not quiet(),
+            prepared=prep,
+        )
     except pipeline.StageUnavailable as exc:
         print(f"ropefem run: {exc}", file=sys.stderr)
         return 3

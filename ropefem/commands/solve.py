@@ -1,4 +1,5 @@
 """``ropefem solve CASE.toml --out DIR``: mesh (cached) + contact FE solve -> solution.vtu, results.json."""
+
 from __future__ import annotations
 
 import argparse
@@ -19,6 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ropefem.case import load_case
+    from ropefem.fem.spec import require_load
     from ropefem.folders import claim_output, output_folder
     from ropefem.progress import set_quiet, status
     from ropefem.schema import CaseError
@@ -28,12 +30,9 @@ def run(args: argparse.Namespace) -> int:
     case = load_case(args.case)  # validate before any output
     if args.force is not None and not 0.0 <= args.force <= 1e8:
         raise CaseError("--force", args.force, ">= 0 and <= 1e8 (N)", "out of range")
-    ld = case["load"]
-    if args.force is None and ld["axial_force_N"] is None and ld["axial_displacement_m"] is None:
-        raise CaseError("load.axial_force_N", None, "a force (N), load.axial_displacement_m or --force", "missing load")
+    require_load(case["load"], args.force, also="--force")
     claim = claim_output(args.out, "solve", overwrite=args.overwrite, writes=SOLVE_WRITES)
     from geometry import build_mesh
-
     from ropefem.fem import solve_case
     from ropefem.fem.problem import NewtonError
     from ropefem.fem.solvers import SolverError
@@ -47,9 +46,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     out = Path(args.out)
-    if args.no_vtu:
-        sol.basis = None
     with output_folder(claim, case=case["name"]) as tmp:
-        sol.write(tmp)
+        sol.write(tmp, vtu=not args.no_vtu)
     status(f"solve: wrote {out}/results.json")
     return 0

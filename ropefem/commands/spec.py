@@ -1,12 +1,17 @@
 """``ropefem spec``: the case-file reference generated from the stage specs."""
+
 from __future__ import annotations
 
 import argparse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--kind", choices=("strand", "machine"), default="strand",
-                   help="strand case (default) or machine (dynamics) case")
+    p.add_argument(
+        "--kind",
+        choices=("strand", "machine"),
+        default="strand",
+        help="strand case (default) or machine (dynamics) case",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,6 +6,7 @@ Public API (docs/architecture.md)::
     assess(case, history, solutions, progress=True) -> FatigueReport
     FatigueReport.data / FatigueReport.write(out_dir)
 """
+
 from .report import FatigueReport, assess
 from .transfer import StressTransfer, load_levels, model_tension_history
 

@@ -10,6 +10,7 @@ Residue treatment (``residue``):
   algorithms", algorithm for repeating histories).  Every cycle then closes: the counts are
   exactly what each further repetition of the duty cycle adds to a long record (tested).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -66,7 +67,7 @@ def count_cycles(x: np.ndarray, residue: str = "repeat") -> Cycles:
     r = reversals(x)
     if residue == "repeat" and r.size >= 2:
         k = int(np.argmax(r))
-        r = reversals(np.r_[r[k:], r[:k + 1]])   # one period, from the maximum back to it
+        r = reversals(np.r_[r[k:], r[: k + 1]])  # one period, from the maximum back to it
     if r.size < 2:
         z = np.zeros(0)
         return Cycles(z, z, z)

@@ -11,6 +11,7 @@ factor (his Table 3.14a) and f_L the bending-length factor (f_L = 1 at l/d = 60)
 constants b0..b3 (his Table 3.x, per rope class) were not available to us; they are required
 case inputs and the life is reported as 'not available' without them - never guessed.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,10 +24,18 @@ __all__ = ["FIELD_LIVES", "feyrer_life", "field_comparison"]
 #: Field lives of dragline ropes, as reported (units as published).
 FIELD_LIVES: dict[str, list[dict[str, Any]]] = {
     "drag": [
-        {"value": 55000.0, "unit": "cycles", "source": "Golosinski T.S. (1995), survey of dragline rope performance "
-         "(average service life of drag ropes), as cited in the seed dissertation"},
-        {"value": 10.0, "unit": "weeks", "source": "Dayawansa P. et al. (2006), dragline rope lives, Australian "
-         "mines (average drag rope life), as cited in the seed dissertation"},
+        {
+            "value": 55000.0,
+            "unit": "cycles",
+            "source": "Golosinski T.S. (1995), survey of dragline rope performance "
+            "(average service life of drag ropes), as cited in the seed dissertation",
+        },
+        {
+            "value": 10.0,
+            "unit": "weeks",
+            "source": "Dayawansa P. et al. (2006), dragline rope lives, Australian "
+            "mines (average drag rope life), as cited in the seed dissertation",
+        },
     ],
     "hoist": [
         {"value": 99000.0, "unit": "cycles", "source": "Golosinski T.S. (1995), average service life of hoist ropes"},
@@ -45,24 +54,37 @@ def feyrer_life(params: dict[str, Any], rope: dict[str, Any], tension_N: np.ndar
     need = ("b0", "b1", "b2", "b3", "sheave_diameter_m", "core_factor")
     missing = [k for k in need if params.get(k) is None]
     if missing:
-        return {"available": False,
-                "reason": "Feyrer's constants/inputs not given: " + ", ".join(f"fatigue.feyrer.{k}" for k in missing)
-                          + " (Feyrer 2015 Table 3.x, not shipped with ropefem)"}
+        return {
+            "available": False,
+            "reason": "Feyrer's constants/inputs not given: "
+            + ", ".join(f"fatigue.feyrer.{k}" for k in missing)
+            + " (Feyrer 2015 Table 3.x, not shipped with ropefem)",
+        }
     d_mm = rope["diameter_m"] * 1e3
     Dd = params["sheave_diameter_m"] / rope["diameter_m"]
     R0 = rope["grade_Pa"] / 1e6
     fL = 1.0 if params.get("bending_length_m") is None else _f_L(params["bending_length_m"] / rope["diameter_m"])
     S = np.asarray(tension_N, dtype=float)
     with np.errstate(divide="ignore"):
-        lgN = (params["b0"] + (params["b1"] + params["b3"] * math.log10(Dd))
-               * (np.log10(S / d_mm ** 2) - 0.4 * math.log10(R0 / 1770.0))
-               + params["b2"] * math.log10(Dd) + math.log10(fL) + math.log10(params["core_factor"]))
-    return {"available": True, "D_over_d": Dd, "f_L": fL, "bendings": (10.0 ** lgN).tolist(),
-            "note": "equation structure from Feyrer (2015) Eq. 3.55/3.93b, arrangement not verified"}
+        lgN = (
+            params["b0"]
+            + (params["b1"] + params["b3"] * math.log10(Dd)) * (np.log10(S / d_mm**2) - 0.4 * math.log10(R0 / 1770.0))
+            + params["b2"] * math.log10(Dd)
+            + math.log10(fL)
+            + math.log10(params["core_factor"])
+        )
+    return {
+        "available": True,
+        "D_over_d": Dd,
+        "f_L": fL,
+        "bendings": (10.0**lgN).tolist(),
+        "note": "equation structure from Feyrer (2015) Eq. 3.55/3.93b, arrangement not verified",
+    }
 
 
-def field_comparison(rope: str, life_cycles: float | None, cycle_time_s: float,
-                     hours_per_week: float) -> list[dict[str, Any]]:
+def field_comparison(
+    rope: str, life_cycles: float | None, cycle_time_s: float, hours_per_week: float
+) -> list[dict[str, Any]]:
     """Field lives of the given rope and the ratio (our life / field life)."""
     out = []
     for entry in FIELD_LIVES[rope]:
@@ -72,7 +94,8 @@ def field_comparison(rope: str, life_cycles: float | None, cycle_time_s: float,
         else:  # weeks -> cycles at our cycle time and operating hours
             field_cycles = entry["value"] * hours_per_week * 3600.0 / cycle_time_s
         row["field_cycles_equivalent"] = field_cycles
-        row["ratio_ours_to_field"] = None if life_cycles is None or not math.isfinite(life_cycles) \
-            else life_cycles / field_cycles
+        row["ratio_ours_to_field"] = (
+            None if life_cycles is None or not math.isfinite(life_cycles) else life_cycles / field_cycles
+        )
         out.append(row)
     return out

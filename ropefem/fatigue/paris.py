@@ -9,10 +9,11 @@ with ds_i the tensile part of each cycle's range (max - max(min, 0)).  The integ
 with Simpson's rule on a logarithmic grid in a.  Units: C in m/cycle for dK in MPa sqrt(m)
 (the usual data convention); stresses in Pa.
 """
+
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import simpson
@@ -31,15 +32,16 @@ def equivalent_range_sum(ds_Pa: np.ndarray, count: np.ndarray, m: float) -> floa
     return float(np.sum(np.asarray(count, dtype=float) * (np.asarray(ds_Pa, dtype=float) / 1e6) ** m))
 
 
-def paris_blocks(Y: Callable[[np.ndarray], np.ndarray], a0_m: float, ac_m: float, S_m: float,
-                 C: float, m: float, n: int = 801) -> float:
+def paris_blocks(
+    Y: Callable[[np.ndarray], np.ndarray], a0_m: float, ac_m: float, S_m: float, C: float, m: float, n: int = 801
+) -> float:
     """Blocks (duty cycles) to grow from a0 to a_c; ``Y(a_m)`` the geometry factor as a function of depth."""
     if ac_m <= a0_m:
         return 0.0
     if S_m <= 0:
         return math.inf
     a = np.geomspace(a0_m, ac_m, n)
-    rate = C * (Y(a) * np.sqrt(np.pi * a)) ** m * S_m      # m per block (dK in MPa sqrt(m): S_m in MPa^m)
+    rate = C * (Y(a) * np.sqrt(np.pi * a)) ** m * S_m  # m per block (dK in MPa sqrt(m): S_m in MPa^m)
     # integrate in u = ln a: da = a du, smooth integrand for power-law rates
     return float(simpson(a / rate, x=np.log(a)))
 
@@ -50,4 +52,4 @@ def paris_blocks_constant_Y(Y: float, a0_m: float, ac_m: float, S_m: float, C: f
     if abs(m - 2.0) < 1e-12:
         return math.log(ac_m / a0_m) / k
     e = 1.0 - m / 2.0
-    return (ac_m ** e - a0_m ** e) / (k * e)
+    return (ac_m**e - a0_m**e) / (k * e)

@@ -3,14 +3,17 @@
 Pure computation on arrays; the FE enters only through ``solutions`` (tension N ->
 FieldSolution.results).  Output: :class:`FatigueReport` (fatigue.json + PNG plots).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from ropefem.flags import flag_text
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import progress as _bar
 from ropefem.schema import CaseError
@@ -18,8 +21,8 @@ from ropefem.schema import CaseError
 from . import feyrer as fey
 from .counting import Cycles, count_cycles
 from .paris import effective_ranges, equivalent_range_sum, paris_blocks
-from .similitude import similitude, strand_wire_diameters
 from .sif import A_OVER_D_MAX, critical_depth, get_crack_solution, stress_intensity
+from .similitude import similitude, strand_wire_diameters
 from .sn import get_sn_curve, get_tn_curve, miner_damage, safety_factor
 from .transfer import StressTransfer, model_tension_history
 
@@ -47,12 +50,13 @@ def wire_assessment(stress_Pa: np.ndarray, d_m: float, case: dict[str, Any], blo
     curve = get_sn_curve(fat["sn_curve"], uts)
     k = case["duty_cycle"]["cycles_in_history"]
     cyc = count_cycles(stress_Pa, fat["residue"])
-    cyc = Cycles(cyc.range, cyc.mean, cyc.count / k)           # counts per duty cycle
+    cyc = Cycles(cyc.range, cyc.mean, cyc.count / k)  # counts per duty cycle
     args = (cyc.amplitude, cyc.mean, cyc.count, uts)
     D = miner_damage(curve, *args, mean_stress=fat["mean_stress"], knockdown=fat["knockdown_factor"])
     life = 1.0 / D if D > 0 else math.inf
-    sf = safety_factor(curve, *args, target_blocks=blocks_target, mean_stress=fat["mean_stress"],
-                       knockdown=fat["knockdown_factor"])
+    sf = safety_factor(
+        curve, *args, target_blocks=blocks_target, mean_stress=fat["mean_stress"], knockdown=fat["knockdown_factor"]
+    )
     # fracture mechanics at the hot spot
     sol = get_crack_solution(fat["crack_solution"])
     bf, a0, kic = fat["bending_fraction"], fat["initial_crack_depth_m"], fat["fracture_toughness_Pa_sqrt_m"]
@@ -80,27 +84,30 @@ def wire_assessment(stress_Pa: np.ndarray, d_m: float, case: dict[str, Any], blo
     }
 
 
-_WIRE_KEYS = ("cycles_counted", "largest_cycle", "miner_damage_per_duty_cycle", "life_duty_cycles", "life_status",
-              "safety_factor", "K_I_at_a0_Pa_sqrt_m", "delta_K_at_a0_Pa_sqrt_m", "critical_crack_depth_m",
-              "critical_depth_within_fit", "paris_life_duty_cycles")
+_WIRE_KEYS = (
+    "cycles_counted",
+    "largest_cycle",
+    "miner_damage_per_duty_cycle",
+    "life_duty_cycles",
+    "life_status",
+    "safety_factor",
+    "K_I_at_a0_Pa_sqrt_m",
+    "delta_K_at_a0_Pa_sqrt_m",
+    "critical_crack_depth_m",
+    "critical_depth_within_fit",
+    "paris_life_duty_cycles",
+)
 
 
 def _mean_alt(prefix: str, s: np.ndarray | None) -> dict[str, float | None]:
     """Mean and alternating part of one duty cycle's hot-spot stress envelope, (max +- min) / 2 (Pa).
 
     The per-cycle split that enters S-N and Paris is the rainflow count (``largest_cycle``); this
-    is the duty-cycle summary the issue asks for, for both stress measures."""
+    is the duty-cycle summary, for both stress measures."""
     if s is None or not np.isfinite(s).all():
         return {f"{prefix}_mean_Pa": None, f"{prefix}_alternating_Pa": None}
     hi, lo = float(np.max(s)), float(np.min(s))
     return {f"{prefix}_mean_Pa": 0.5 * (hi + lo), f"{prefix}_alternating_Pa": 0.5 * (hi - lo)}
-
-
-def _flag_text(f: Any) -> str:
-    """FE flags may be strings or dicts (where / quantity / reason)."""
-    if isinstance(f, dict):
-        return "; ".join(f"{k}={f[k]}" for k in ("where", "quantity", "reason") if k in f) or str(f)
-    return str(f)
 
 
 class FatigueReport:
@@ -122,8 +129,9 @@ def _history_cycle_time(case: dict[str, Any], history: Any) -> float:
     return float(ct) if ct is not None else float(history.duration_s) / case["duty_cycle"]["cycles_in_history"]
 
 
-def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping[str, Any]],
-           progress: bool = True) -> FatigueReport:
+def assess(
+    case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping[str, Any]], progress: bool = True
+) -> FatigueReport:
     """Fatigue assessment of every wire from the load history and FE results at load levels.
 
     ``solutions`` maps model-strand tension (N) -> FieldSolution.results at that tension.
@@ -133,62 +141,82 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
     fat, mat, rope_case = case["fatigue"], case["material"], case["rope"]
     rope = case["duty_cycle"]["rope"]
     sim = similitude(case)
-    T = model_tension_history(case, history)          # stops on break / nominal yield
+    T = model_tension_history(case, history)  # stops on break / nominal yield
     bad = [float(k) for k, sol in solutions.items() if sol.get("converged", True) is False]
     if bad:
-        raise ValueError(f"FE did not converge at model tension(s) {bad} N: no fatigue assessment from "
-                         "unconverged stresses")
+        raise ValueError(
+            f"FE did not converge at model tension(s) {bad} N: no fatigue assessment from unconverged stresses"
+        )
     transfer = StressTransfer.from_solutions(solutions)
     if T.max() > transfer.tensions_N[-1] * (1 + 1e-6):
-        raise CaseError("solutions", f"top level {transfer.tensions_N[-1]:.6g} N",
-                        f">= peak model tension {T.max():.6g} N", "FE levels do not span the history:")
+        raise CaseError(
+            "solutions",
+            f"top level {transfer.tensions_N[-1]:.6g} N",
+            f">= peak model tension {T.max():.6g} N",
+            "FE levels do not span the history:",
+        )
     d = strand_wire_diameters(case["strand"])
     nw = len(transfer.wires)
     if d.size != nw:
-        raise CaseError("solutions", f"{nw} wires", f"{d.size} wires as in [strand]", "FE results do not match the case:")
-    area_w = np.pi / 4 * d ** 2
+        raise CaseError(
+            "solutions", f"{nw} wires", f"{d.size} wires as in [strand]", "FE results do not match the case:"
+        )
+    area_w = np.pi / 4 * d**2
 
     # max principal is required only when it is the fatigue stress; von Mises (yield check) always
-    sp = transfer("max_principal_Pa", T) if (fat["stress_measure"] == "max_principal"
-                                              or transfer.finite_wires("max_principal_Pa").any()) else None
+    sp = (
+        transfer("max_principal_Pa", T)
+        if (fat["stress_measure"] == "max_principal" or transfer.finite_wires("max_principal_Pa").any())
+        else None
+    )
     vm = transfer("max_von_mises_Pa", T)
     nominal = transfer("axial_force_N", T) / area_w
     stress = sp if fat["stress_measure"] == "max_principal" else nominal
+    assert stress is not None  # max principal is transferred whenever it is the fatigue stress
     cycle_time = _history_cycle_time(case, history)
     target = fat["target_cycles"]
     fy = mat["yield_strength_Pa"]
     curve = get_sn_curve(fat["sn_curve"], mat["tensile_strength_Pa"])
 
-    top = [w for w in solutions[max(solutions, key=float)]["wires"]          # hot-spot locations, top level
-           if not str(w.get("name", "wire")).startswith("sheave")]
+    top = [
+        w
+        for w in solutions[max(solutions, key=float)]["wires"]  # hot-spot locations, top level
+        if not str(w.get("name", "wire")).startswith("sheave")
+    ]
     wires_out: list[dict[str, Any]] = []
     plot_cycles: list[Cycles | None] = []
-    flags: list[str] = [f"FE at {k} N: {_flag_text(f)}"
-                        for k, sol in sorted(solutions.items(), key=lambda kv: float(kv[0]))
-                        for f in sol.get("flags", [])]
-    for w in (_bar(range(nw), desc="fatigue: wires", unit="wire") if progress else range(nw)):
+    flags: list[str] = [
+        f"FE at {k} N: {flag_text(f)}"
+        for k, sol in sorted(solutions.items(), key=lambda kv: float(kv[0]))
+        for f in sol.get("flags", [])
+    ]
+    for w in _bar(range(nw), desc="fatigue: wires", unit="wire") if progress else range(nw):
         info = transfer.wires[w]
         wflags = []
         vm_missing = transfer.levels_missing("max_von_mises_Pa", w)
         vm_max = float(np.nanmax(vm[:, w])) if np.isfinite(vm[:, w]).any() else math.nan
-        if vm_missing:        # the FE withholds von Mises above yield: treat as above yield
+        if vm_missing:  # the FE withholds von Mises above yield: treat as above yield
             above = True
-            wflags.append(f"FE reports the hot-spot von Mises above yield at {vm_missing} N (value withheld): "
-                          "life, safety factor and fracture results not reported")
+            wflags.append(
+                f"FE reports the hot-spot von Mises above yield at {vm_missing} N (value withheld): "
+                "life, safety factor and fracture results not reported"
+            )
         elif fat["stress_measure"] == "max_principal":
             above = vm_max > fy
         else:
             above = bool(np.nanmax(nominal[:, w]) > fy)
         if above and not vm_missing:
-            wflags.append(f"linear-elastic hot-spot von Mises {vm_max:.4g} Pa above yield {fy:.4g} Pa: "
-                          "life, safety factor and fracture results not reported")
+            wflags.append(
+                f"linear-elastic hot-spot von Mises {vm_max:.4g} Pa above yield {fy:.4g} Pa: "
+                "life, safety factor and fracture results not reported"
+            )
         missing_stress = not np.all(np.isfinite(stress[:, w]))
         if missing_stress and not above:
             wflags.append(f"FE gives no {fat['stress_measure']} stress for this wire: not assessed")
+        res: dict[str, Any]
         if above or missing_stress:
             res = {k: None for k in _WIRE_KEYS}
-            res["life_status"] = ("not reported: elastic stress above yield" if above
-                                  else "not reported: no FE stress")
+            res["life_status"] = "not reported: elastic stress above yield" if above else "not reported: no FE stress"
             plot_cycles.append(None)
         else:
             res = wire_assessment(stress[:, w], float(d[w]), case, target)
@@ -200,25 +228,34 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
             nom = {k: None for k in _WIRE_KEYS}
             nom["life_status"] = "not reported: no FE axial force"
         if not above and vm_max > fy:
-            wflags.append(f"hot-spot von Mises {vm_max:.4g} Pa above yield (local plasticity); the life above is "
-                          "from the nominal wire stress")
+            wflags.append(
+                f"hot-spot von Mises {vm_max:.4g} Pa above yield (local plasticity); the life above is "
+                "from the nominal wire stress"
+            )
         if res.get("critical_depth_within_fit") is False and not above:
             wflags.append(f"K_IC not reached up to a/d = {A_OVER_D_MAX}: critical depth capped there")
         life = res["life_duty_cycles"]
         entry = {
-            "id": info["id"], "name": info["name"], "layer": info["layer"], "diameter_m": float(d[w]),
-            "hot_spot": {"max_principal_max_Pa": None if sp is None else _num(np.max(sp[:, w])),
-                         "max_principal_min_Pa": None if sp is None else _num(np.min(sp[:, w])),
-                         **_mean_alt("max_principal", None if sp is None else sp[:, w]),
-                         **_mean_alt("von_mises", vm[:, w]),
-                         "location_m_at_top_level": top[w].get("location_m"),
-                         "von_mises_max_Pa": _num(vm_max), "nominal_axial_max_Pa": _num(np.max(nominal[:, w])),
-                         "nominal_axial_min_Pa": _num(np.min(nominal[:, w]))},
+            "id": info["id"],
+            "name": info["name"],
+            "layer": info["layer"],
+            "diameter_m": float(d[w]),
+            "hot_spot": {
+                "max_principal_max_Pa": None if sp is None else _num(np.max(sp[:, w])),
+                "max_principal_min_Pa": None if sp is None else _num(np.min(sp[:, w])),
+                **_mean_alt("max_principal", None if sp is None else sp[:, w]),
+                **_mean_alt("von_mises", vm[:, w]),
+                "location_m_at_top_level": top[w].get("location_m"),
+                "von_mises_max_Pa": _num(vm_max),
+                "nominal_axial_max_Pa": _num(np.max(nominal[:, w])),
+                "nominal_axial_min_Pa": _num(np.min(nominal[:, w])),
+            },
             **{k: (_num(v) if isinstance(v, float) else v) for k, v in res.items()},
             "life_hours": _num(life * cycle_time / 3600.0) if life is not None else None,
             "life_status": res["life_status"],
-            "nominal_stress_basis": {k: _num(nom[k]) for k in ("miner_damage_per_duty_cycle", "life_duty_cycles",
-                                                               "safety_factor")},
+            "nominal_stress_basis": {
+                k: _num(nom[k]) for k in ("miner_damage_per_duty_cycle", "life_duty_cycles", "safety_factor")
+            },
             "flags": wflags,
         }
         entry["nominal_stress_basis"]["life_status"] = nom["life_status"]
@@ -232,25 +269,39 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
         lives = [(w["life_duty_cycles"] if w["life_duty_cycles"] is not None else math.inf) for w in rep]
         sfs = [(w["safety_factor"] if w["safety_factor"] is not None else math.inf) for w in rep]
         gov = rep[int(np.argmin(lives))] if rep else None
-        layers_out.append({
-            "layer": layer, "wires": [w["id"] for w in ws], "wires_not_reported": [w["id"] for w in ws if w not in rep],
-            "min_life_duty_cycles": _num(min(lives)) if rep else None,
-            "min_safety_factor": _num(min(sfs)) if rep else None,
-            "max_miner_damage_per_duty_cycle": _num(max(w["miner_damage_per_duty_cycle"] for w in rep)) if rep else None,
-            "governing_wire": gov["name"] if gov else None,
-        })
+        layers_out.append(
+            {
+                "layer": layer,
+                "wires": [w["id"] for w in ws],
+                "wires_not_reported": [w["id"] for w in ws if w not in rep],
+                "min_life_duty_cycles": _num(min(lives)) if rep else None,
+                "min_safety_factor": _num(min(sfs)) if rep else None,
+                "max_miner_damage_per_duty_cycle": _num(max(w["miner_damage_per_duty_cycle"] for w in rep))
+                if rep
+                else None,
+                "governing_wire": gov["name"] if gov else None,
+            }
+        )
 
     reported = [w for w in wires_out if not w["life_status"].startswith("not reported")]
-    gov_life = min(((w["life_duty_cycles"] if w["life_duty_cycles"] is not None else math.inf), w["name"])
-                   for w in reported) if reported else (None, None)
+    gov_life = (
+        min(((w["life_duty_cycles"] if w["life_duty_cycles"] is not None else math.inf), w["name"]) for w in reported)
+        if reported
+        else (None, None)
+    )
     governing = None
     if reported:
         gw = next(w for w in reported if w["name"] == gov_life[1])
-        governing = {"wire": gw["name"], "layer": gw["layer"], "life_duty_cycles": gw["life_duty_cycles"],
-                     "life_hours": gw["life_hours"],
-                     "min_safety_factor": _num(min((w["safety_factor"] if w["safety_factor"] is not None else math.inf)
-                                                   for w in reported)),
-                     "wires_not_reported": len(wires_out) - len(reported)}
+        governing = {
+            "wire": gw["name"],
+            "layer": gw["layer"],
+            "life_duty_cycles": gw["life_duty_cycles"],
+            "life_hours": gw["life_hours"],
+            "min_safety_factor": _num(
+                min((w["safety_factor"] if w["safety_factor"] is not None else math.inf) for w in reported)
+            ),
+            "wires_not_reported": len(wires_out) - len(reported),
+        }
     else:
         flags.append("no wire life reported (elastic hot-spot stress above yield or no FE stress in every wire)")
 
@@ -268,34 +319,56 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
         Lm = 0.0
     with np.errstate(divide="ignore"):
         D_tn = float(np.sum(rc.count / tn.life(R, Lm)))
-    rope_level = {"curve": tn.as_dict(), "mean_load_ratio": Lm, "cycles_counted": rc.total,
-                  "miner_damage_per_duty_cycle": D_tn, "life_duty_cycles": _num(1 / D_tn if D_tn > 0 else math.inf),
-                  "note": "cross-check only: offshore mooring curves (straight rope, tension-tension, no sheave bending)"}
+    rope_level = {
+        "curve": tn.as_dict(),
+        "mean_load_ratio": Lm,
+        "cycles_counted": rc.total,
+        "miner_damage_per_duty_cycle": D_tn,
+        "life_duty_cycles": _num(1 / D_tn if D_tn > 0 else math.inf),
+        "note": "cross-check only: offshore mooring curves (straight rope, tension-tension, no sheave bending)",
+    }
 
-    life_for_field = governing["life_duty_cycles"] if governing and governing["life_duty_cycles"] is not None else (
-        math.inf if governing else None)
+    life_for_field = (
+        governing["life_duty_cycles"]
+        if governing and governing["life_duty_cycles"] is not None
+        else (math.inf if governing else None)
+    )
     data = {
         "schema_version": SCHEMA_VERSION,
         "case": case.get("name", ""),
         "rope": rope,
-        "similitude": {**sim.as_dict(), "peak_rope_tension_N": float(t_rope.max()),
-                       "peak_model_tension_N": float(T.max()),
-                       "peak_nominal_stress_Pa": float(sim.nominal_stress(T.max())),
-                       "rope_construction": rope_case["construction"], "rope_diameter_m": rope_case["diameter_m"],
-                       "rope_source": rope_case["source"]},
+        "similitude": {
+            **sim.as_dict(),
+            "peak_rope_tension_N": float(t_rope.max()),
+            "peak_model_tension_N": float(T.max()),
+            "peak_nominal_stress_Pa": float(sim.nominal_stress(T.max())),
+            "rope_construction": rope_case["construction"],
+            "rope_diameter_m": rope_case["diameter_m"],
+            "rope_source": rope_case["source"],
+        },
         "load_levels_N": [float(x) for x in transfer.tensions_N],
-        "transfer": {"method": "PCHIP per wire in model tension (Fritsch & Carlson 1980)",
-                     "zero_tension_anchored_at_zero_stress": transfer.anchored_zero},
-        "cycle_time_s": cycle_time, "duty_cycles_per_hour": 3600.0 / cycle_time,
+        "transfer": {
+            "method": "PCHIP per wire in model tension (Fritsch & Carlson 1980)",
+            "zero_tension_anchored_at_zero_stress": transfer.anchored_zero,
+        },
+        "cycle_time_s": cycle_time,
+        "duty_cycles_per_hour": 3600.0 / cycle_time,
         "target_duty_cycles": target,
-        "method": {"stress_measure": fat["stress_measure"], "residue": fat["residue"],
-                   "mean_stress_correction": fat["mean_stress"], "knockdown_factor": fat["knockdown_factor"],
-                   "sn_curve": curve.as_dict(), "crack_solution": get_crack_solution(fat["crack_solution"]).as_dict(),
-                   "bending_fraction": fat["bending_fraction"], "initial_crack_depth_m": fat["initial_crack_depth_m"],
-                   "fracture_toughness_Pa_sqrt_m": fat["fracture_toughness_Pa_sqrt_m"],
-                   "paris_C_m_per_cycle_MPa_sqrt_m": fat["paris_C"], "paris_m": fat["paris_m"],
-                   "safety_factor_definition": "factor on every cycle's alternating stress (means fixed) that makes "
-                                               "the Miner life equal the target; bisection"},
+        "method": {
+            "stress_measure": fat["stress_measure"],
+            "residue": fat["residue"],
+            "mean_stress_correction": fat["mean_stress"],
+            "knockdown_factor": fat["knockdown_factor"],
+            "sn_curve": curve.as_dict(),
+            "crack_solution": get_crack_solution(fat["crack_solution"]).as_dict(),
+            "bending_fraction": fat["bending_fraction"],
+            "initial_crack_depth_m": fat["initial_crack_depth_m"],
+            "fracture_toughness_Pa_sqrt_m": fat["fracture_toughness_Pa_sqrt_m"],
+            "paris_C_m_per_cycle_MPa_sqrt_m": fat["paris_C"],
+            "paris_m": fat["paris_m"],
+            "safety_factor_definition": "factor on every cycle's alternating stress (means fixed) that makes "
+            "the Miner life equal the target; bisection",
+        },
         "wires": wires_out,
         "layers": layers_out,
         "governing": governing,
@@ -303,27 +376,41 @@ def assess(case: dict[str, Any], history: Any, solutions: Mapping[float, Mapping
         "feyrer": fey.feyrer_life(fat["feyrer"], rope_case, np.array([t_rope.max()])),
         "field_lives": fey.field_comparison(rope, life_for_field, cycle_time, fat["operating_hours_per_week"]),
         "flags": flags,
-        "assumptions": ASSUMPTIONS + [f"knock-down factor K_f = {fat['knockdown_factor']:g} on fatigue strength",
-                                      f"initial flaw a0 = {fat['initial_crack_depth_m']:g} m",
-                                      f"operating {fat['operating_hours_per_week']:g} h per week for week-based "
-                                      "field lives"],
+        "assumptions": ASSUMPTIONS
+        + [
+            f"knock-down factor K_f = {fat['knockdown_factor']:g} on fatigue strength",
+            f"initial flaw a0 = {fat['initial_crack_depth_m']:g} m",
+            f"operating {fat['operating_hours_per_week']:g} h per week for week-based field lives",
+        ],
         "sources": SOURCES,
     }
     paris = [w["paris_life_duty_cycles"] for w in reported if w["paris_life_duty_cycles"] is not None]
-    data["summary"] = {k: v for k, v in {
-        "peak_rope_tension_N": float(t_rope.max()),
-        "model_to_rope_tension_factor": sim.factor,
-        "peak_model_tension_N": float(T.max()),
-        "peak_nominal_wire_stress_Pa": float(sim.nominal_stress(T.max())),
-        "governing_life_duty_cycles": governing["life_duty_cycles"] if governing else None,
-        "governing_life_hours": governing["life_hours"] if governing else None,
-        "min_safety_factor": governing["min_safety_factor"] if governing else None,
-        "min_paris_life_duty_cycles": _num(min(paris)) if paris else None,
-        "rope_level_tn_life_duty_cycles": rope_level["life_duty_cycles"],
-        "wires_not_reported": len(wires_out) - len(reported),
-    }.items() if v is not None}
-    plot = {"t_s": np.asarray(history.t_s, dtype=float), "T_model": T, "t_rope": t_rope, "rope_cycles": rc,
-            "cycles": plot_cycles, "curve": curve, "fat": fat, "uts": mat["tensile_strength_Pa"]}
+    data["summary"] = {
+        k: v
+        for k, v in {
+            "peak_rope_tension_N": float(t_rope.max()),
+            "model_to_rope_tension_factor": sim.factor,
+            "peak_model_tension_N": float(T.max()),
+            "peak_nominal_wire_stress_Pa": float(sim.nominal_stress(T.max())),
+            "governing_life_duty_cycles": governing["life_duty_cycles"] if governing else None,
+            "governing_life_hours": governing["life_hours"] if governing else None,
+            "min_safety_factor": governing["min_safety_factor"] if governing else None,
+            "min_paris_life_duty_cycles": _num(min(paris)) if paris else None,
+            "rope_level_tn_life_duty_cycles": rope_level["life_duty_cycles"],
+            "wires_not_reported": len(wires_out) - len(reported),
+        }.items()
+        if v is not None
+    }
+    plot = {
+        "t_s": np.asarray(history.t_s, dtype=float),
+        "T_model": T,
+        "t_rope": t_rope,
+        "rope_cycles": rc,
+        "cycles": plot_cycles,
+        "curve": curve,
+        "fat": fat,
+        "uts": mat["tensile_strength_Pa"],
+    }
     return FatigueReport(data, plot)
 
 
@@ -361,12 +448,14 @@ SOURCES = [
 
 def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fat, curve = p["fat"], p["curve"]
     # 1) S-N curve with operating points (equivalent amplitudes vs applications in the target life)
     from .sn import equivalent_amplitude
+
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     N = np.geomspace(1e3, 1e9, 200)
     S = curve.strength(N) / fat["knockdown_factor"]
@@ -377,8 +466,11 @@ def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
     for w, cyc in zip(data["wires"], p["cycles"]):
         if cyc is None or cyc.range.size == 0:
             continue
-        s = 2 * cyc.amplitude if curve.quantity == "range" else equivalent_amplitude(
-            cyc.amplitude, cyc.mean, p["uts"], fat["mean_stress"])
+        s = (
+            2 * cyc.amplitude
+            if curve.quantity == "range"
+            else equivalent_amplitude(cyc.amplitude, cyc.mean, p["uts"], fat["mean_stress"])
+        )
         k = int(np.argmax(s))
         if worst is None or s[k] > worst[0]:
             worst = (s[k], w["name"], s, cyc)
@@ -403,8 +495,13 @@ def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
     ax.bar(ids, np.nan_to_num(pos, nan=0.0), color=colors)
     for i in ids[~np.isfinite(vals)]:
         ax.text(i, 0, "x", ha="center", va="bottom", color="r", fontsize=7)
-    ax.axhline(1.0 / data["target_duty_cycles"], color="k", lw=0.8, ls="--",
-               label=f"1 / target ({data['target_duty_cycles']:g} duty cycles)")
+    ax.axhline(
+        1.0 / data["target_duty_cycles"],
+        color="k",
+        lw=0.8,
+        ls="--",
+        label=f"1 / target ({data['target_duty_cycles']:g} duty cycles)",
+    )
     ax.legend(fontsize=7)
     if np.any(np.isfinite(pos)):
         ax.set_yscale("log")
@@ -416,8 +513,9 @@ def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
     a1.plot(p["t_s"], p["t_rope"] / 1e3, lw=0.8)
     a1.set_xlabel("t (s)")
     a1.set_ylabel(f"{data['rope']} rope tension (kN)")
-    sec = a1.secondary_yaxis("right", functions=(lambda x: x * data["similitude"]["factor"],
-                                                  lambda x: x / data["similitude"]["factor"]))
+    sec = a1.secondary_yaxis(
+        "right", functions=(lambda x: x * data["similitude"]["factor"], lambda x: x / data["similitude"]["factor"])
+    )
     sec.set_ylabel("model strand tension (kN)")
     rc = p["rope_cycles"]
     if rc.range.size:
@@ -432,6 +530,7 @@ def _plots(data: dict[str, Any], p: dict[str, Any], out: Path) -> None:
 
 def _save(fig: Any, path: Path) -> None:
     import matplotlib.pyplot as plt
+
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, metadata={"Software": None})

@@ -21,16 +21,24 @@ same limit is attached to the F&S equation in BS 7910:2013 Annex M.10.2 as trans
 public implementation).  The F&S expression is Tada's single-edge-crack-in-a-strip form with
 strip width = d, scaled by 0.92 (2/pi).
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ["CrackSolution", "CRACK_SOLUTIONS", "get_crack_solution", "stress_intensity", "critical_depth",
-           "A_OVER_D_MAX"]
+__all__ = [
+    "CrackSolution",
+    "CRACK_SOLUTIONS",
+    "get_crack_solution",
+    "stress_intensity",
+    "critical_depth",
+    "A_OVER_D_MAX",
+]
 
 A_OVER_D_MAX = 0.6
 
@@ -53,11 +61,11 @@ def _fs_bending(x: np.ndarray) -> np.ndarray:
 
 
 def _jm_tension(x: np.ndarray) -> np.ndarray:
-    return 0.926 - 1.771 * x + 26.421 * x ** 2 - 78.481 * x ** 3 + 87.911 * x ** 4
+    return 0.926 - 1.771 * x + 26.421 * x**2 - 78.481 * x**3 + 87.911 * x**4
 
 
 def _jm_bending(x: np.ndarray) -> np.ndarray:
-    return 1.04 - 3.64 * x + 16.86 * x ** 2 - 32.59 * x ** 3 + 28.41 * x ** 4
+    return 1.04 - 3.64 * x + 16.86 * x**2 - 32.59 * x**3 + 28.41 * x**4
 
 
 @dataclass(frozen=True)
@@ -73,25 +81,35 @@ class CrackSolution:
         x = np.asarray(a_over_d, dtype=float)
         return (1 - bending_fraction) * self.Y_tension(x) + bending_fraction * self.Y_bending(x)
 
-    def as_dict(self) -> dict[str, str]:
-        return {"name": self.name, "source": self.source, "verification": self.verification,
-                "a_over_d_max": A_OVER_D_MAX}
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "source": self.source,
+            "verification": self.verification,
+            "a_over_d_max": A_OVER_D_MAX,
+        }
 
 
 CRACK_SOLUTIONS: dict[str, CrackSolution] = {
     "forman-shivakumar-1986": CrackSolution(
-        "forman-shivakumar-1986", _fs_tension, _fs_bending,
+        "forman-shivakumar-1986",
+        _fs_tension,
+        _fs_bending,
         "Forman & Shivakumar (1986) ASTM STP 905, 59-74: semicircular surface crack in a round bar, deepest point",
         "equation checked against two independent public transcriptions (Easigrow beta.rs; a BS 7910:2013 "
         "Annex M.10.2 implementation); a/d -> 0 limit within 1 % of Newman & Raju's (1981) semicircular "
         "surface crack (tested, -0.81 %); neither Forman & Shivakumar's table nor the Raju & Newman (1986) FE "
-        "values it fits could be read, so the fit's accuracy against its FE data is not verified here"),
+        "values it fits could be read, so the fit's accuracy against its FE data is not verified here",
+    ),
     "james-mills-1988": CrackSolution(
-        "james-mills-1988", _jm_tension, _jm_bending,
+        "james-mills-1988",
+        _jm_tension,
+        _jm_bending,
         "James & Mills (1988) Eng. Fract. Mech. 30(5) 641-654: straight-fronted crack in a round bar",
         "coefficients NOT verified against the paper; the straight-front (a/c = 0) deepest-point bending values "
         "attributed to Shin & Cai (2004) in a public transcription lie 3-14 % above the bending fit "
-        "(docs/fatigue.md Sec. 5)"),
+        "(docs/fatigue.md Sec. 5)",
+    ),
 }
 
 
@@ -102,15 +120,21 @@ def get_crack_solution(name: str) -> CrackSolution:
         raise ValueError(f"unknown crack solution {name!r}; choices: {', '.join(CRACK_SOLUTIONS)}") from None
 
 
-def stress_intensity(sol: CrackSolution, a_m: np.ndarray, d_m: float, stress_Pa: np.ndarray,
-                     bending_fraction: float = 0.0) -> np.ndarray:
+def stress_intensity(
+    sol: CrackSolution,
+    a_m: np.ndarray | float,
+    d_m: float,
+    stress_Pa: np.ndarray | float,
+    bending_fraction: float = 0.0,
+) -> np.ndarray:
     """K_I (Pa sqrt(m)) for crack depth ``a_m`` in a wire of diameter ``d_m`` under ``stress_Pa``."""
     a = np.asarray(a_m, dtype=float)
     return sol.Y(a / d_m, bending_fraction) * np.asarray(stress_Pa, dtype=float) * np.sqrt(np.pi * a)
 
 
-def critical_depth(sol: CrackSolution, d_m: float, stress_Pa: float, K_IC: float,
-                   bending_fraction: float = 0.0) -> tuple[float, bool]:
+def critical_depth(
+    sol: CrackSolution, d_m: float, stress_Pa: float, K_IC: float, bending_fraction: float = 0.0
+) -> tuple[float, bool]:
     """Depth a_c (m) at which K_I = K_IC under ``stress_Pa``; (a_c, within_validity).
 
     If K_I stays below K_IC up to a/d = A_OVER_D_MAX, returns (A_OVER_D_MAX d, False): the

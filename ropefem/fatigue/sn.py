@@ -10,16 +10,28 @@ Miner damage of ``target`` duty cycles equals 1, i.e. the smallest ``s`` with
 ``target * D(s) >= 1``; found by bisection on log s (D(s) is non-decreasing; with an
 endurance limit it can jump, so a root bracket, not a derivative, is used).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-__all__ = ["SNCurve", "SN_CURVES", "get_sn_curve", "equivalent_amplitude", "MEAN_STRESS",
-           "miner_damage", "safety_factor", "TNCurve", "TN_CURVES", "get_tn_curve"]
+__all__ = [
+    "SNCurve",
+    "SN_CURVES",
+    "get_sn_curve",
+    "equivalent_amplitude",
+    "MEAN_STRESS",
+    "miner_damage",
+    "safety_factor",
+    "TNCurve",
+    "TN_CURVES",
+    "get_tn_curve",
+]
 
 
 # --------------------------------------------------------------------------- S-N curves
@@ -34,17 +46,17 @@ class SNCurve:
 
     name: str
     quantity: str
-    A_Pa: float                 # Basquin coefficient: S = A N^b
-    b: float                    # Basquin exponent (< 0)
-    N_e: float                  # knee
-    b2: float | None = None     # slope beyond the knee (None: endurance limit, infinite life)
+    A_Pa: float  # Basquin coefficient: S = A N^b
+    b: float  # Basquin exponent (< 0)
+    N_e: float  # knee
+    b2: float | None = None  # slope beyond the knee (None: endurance limit, infinite life)
     source: str = ""
     read_in_source: tuple[str, ...] = ()
     assumptions: tuple[str, ...] = ()
 
     @property
     def S_e(self) -> float:
-        return self.A_Pa * self.N_e ** self.b
+        return self.A_Pa * self.N_e**self.b
 
     def life(self, S: np.ndarray) -> np.ndarray:
         """Cycles to failure at stress ``S`` (amplitude or range, Pa); inf below the endurance limit."""
@@ -61,15 +73,24 @@ class SNCurve:
     def strength(self, N: np.ndarray) -> np.ndarray:
         """Inverse: stress (Pa) for a life of N cycles (on the finite-life branch)."""
         N = np.asarray(N, dtype=float)
-        s1 = self.A_Pa * N ** self.b
+        s1 = self.A_Pa * N**self.b
         if self.b2 is None:
             return np.where(N <= self.N_e, s1, self.S_e)
         return np.where(N <= self.N_e, s1, self.S_e * (N / self.N_e) ** self.b2)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "quantity": self.quantity, "A_Pa": self.A_Pa, "b": self.b, "N_e": self.N_e,
-                "S_e_Pa": self.S_e, "b2": self.b2, "source": self.source,
-                "read_in_source": list(self.read_in_source), "assumptions": list(self.assumptions)}
+        return {
+            "name": self.name,
+            "quantity": self.quantity,
+            "A_Pa": self.A_Pa,
+            "b": self.b,
+            "N_e": self.N_e,
+            "S_e_Pa": self.S_e,
+            "b2": self.b2,
+            "source": self.source,
+            "read_in_source": list(self.read_in_source),
+            "assumptions": list(self.assumptions),
+        }
 
 
 def _shigley_cold_drawn(uts_Pa: float) -> SNCurve:
@@ -85,25 +106,36 @@ def _shigley_cold_drawn(uts_Pa: float) -> SNCurve:
     """
     sut = uts_Pa / 1e6
     se_prime = 0.5 * sut if sut <= 1400.0 else 700.0
-    ka = 4.51 * sut ** -0.265
+    ka = 4.51 * sut**-0.265
     se = ka * 0.85 * se_prime
     sigma_f = sut + 345.0
     bp = -math.log10(sigma_f / se_prime) / math.log10(2e6)
     f = sigma_f / sut * (2e3) ** bp
     s1000 = f * sut
     b = -math.log10(s1000 / se) / 3.0
-    A = s1000 / (1e3 ** b)
+    A = s1000 / (1e3**b)
     return SNCurve(
-        name="shigley-cold-drawn", quantity="amplitude", A_Pa=A * 1e6, b=b, N_e=1e6,
+        name="shigley-cold-drawn",
+        quantity="amplitude",
+        A_Pa=A * 1e6,
+        b=b,
+        N_e=1e6,
         source="Budynas & Nisbett (2015) Shigley's Mechanical Engineering Design, 10th ed., Sec. 6-7..6-9, "
-               "Eqs. 6-8, 6-10..6-15, 6-26, Table 6-2",
-        read_in_source=("S'e = 0.5 Sut (Sut <= 1400 MPa) else 700 MPa", "k_a = 4.51 Sut^-0.265 (cold-drawn)",
-                        "k_c = 0.85 (axial)", "sigma'_F = Sut + 345 MPa", "knee at 10^6 cycles"),
-        assumptions=("a textbook estimate for cold-drawn steel, not a rope-wire test curve: no rope-wire S-N "
-                     "curve with readable constants was found (docs/fatigue.md Sec. 4)",
-                     "endurance limit below the knee (infinite life); real wires show none in corrosion",
-                     "checked only as a lower bound: with K_f = 1 it does not predict failure of stay-cable "
-                     "qualification levels (2e6 cycles at 159-200 MPa range, sigma_max 0.45 GUTS)"),
+        "Eqs. 6-8, 6-10..6-15, 6-26, Table 6-2",
+        read_in_source=(
+            "S'e = 0.5 Sut (Sut <= 1400 MPa) else 700 MPa",
+            "k_a = 4.51 Sut^-0.265 (cold-drawn)",
+            "k_c = 0.85 (axial)",
+            "sigma'_F = Sut + 345 MPa",
+            "knee at 10^6 cycles",
+        ),
+        assumptions=(
+            "a textbook estimate for cold-drawn steel, not a rope-wire test curve: no rope-wire S-N "
+            "curve with readable constants was found (docs/fatigue.md Sec. 4)",
+            "endurance limit below the knee (infinite life); real wires show none in corrosion",
+            "checked only as a lower bound: with K_f = 1 it does not predict failure of stay-cable "
+            "qualification levels (2e6 cycles at 159-200 MPa range, sigma_max 0.45 GUTS)",
+        ),
     )
 
 
@@ -114,13 +146,20 @@ def _en1992_prestressing(uts_Pa: float) -> SNCurve:
     holds the high mean stress of prestressing, so no mean-stress correction is applied."""
     k1, k2, n_star, ds = 5.0, 9.0, 1e6, 185e6
     b = -1.0 / k1
-    A = ds / n_star ** b
+    A = ds / n_star**b
     return SNCurve(
-        name="en1992-prestressing", quantity="range", A_Pa=A, b=b, N_e=n_star, b2=-1.0 / k2,
+        name="en1992-prestressing",
+        quantity="range",
+        A_Pa=A,
+        b=b,
+        N_e=n_star,
+        b2=-1.0 / k2,
         source="EN 1992-1-1:2004 Eurocode 2, Table 6.4N (prestressing steel, pre-tensioning)",
         read_in_source=("dsigma_Rsk = 185 MPa at N* = 1e6", "k1 = 5", "k2 = 9"),
-        assumptions=("values recalled from the standard, not re-read in this work",
-                     "a range curve: mean_stress must be 'none'"),
+        assumptions=(
+            "values recalled from the standard, not re-read in this work",
+            "a range curve: mean_stress must be 'none'",
+        ),
     )
 
 
@@ -140,7 +179,7 @@ def get_sn_curve(name: str, uts_Pa: float) -> SNCurve:
 
 # ------------------------------------------------------------------ mean-stress correction
 def _goodman(sa: np.ndarray, sm: np.ndarray, uts: float) -> np.ndarray:
-    r = np.clip(sm, 0.0, None) / uts          # compressive mean: no benefit taken
+    r = np.clip(sm, 0.0, None) / uts  # compressive mean: no benefit taken
     with np.errstate(divide="ignore"):
         return np.where(r < 1.0, sa / (1.0 - r), np.inf)
 
@@ -148,12 +187,12 @@ def _goodman(sa: np.ndarray, sm: np.ndarray, uts: float) -> np.ndarray:
 def _gerber(sa: np.ndarray, sm: np.ndarray, uts: float) -> np.ndarray:
     r = np.clip(sm, 0.0, None) / uts
     with np.errstate(divide="ignore"):
-        return np.where(r < 1.0, sa / (1.0 - r ** 2), np.inf)
+        return np.where(r < 1.0, sa / (1.0 - r**2), np.inf)
 
 
 MEAN_STRESS: dict[str, Callable[[np.ndarray, np.ndarray, float], np.ndarray]] = {
-    "goodman": _goodman,   # Goodman (1899): sa/sar + sm/Su = 1
-    "gerber": _gerber,     # Gerber (1874): sa/sar + (sm/Su)^2 = 1
+    "goodman": _goodman,  # Goodman (1899): sa/sar + sm/Su = 1
+    "gerber": _gerber,  # Gerber (1874): sa/sar + (sm/Su)^2 = 1
     "none": lambda sa, sm, uts: np.asarray(sa, dtype=float),
 }
 
@@ -168,8 +207,15 @@ def equivalent_amplitude(sa: np.ndarray, sm: np.ndarray, uts_Pa: float, method: 
 
 
 # ---------------------------------------------------------------------------- damage
-def miner_damage(curve: SNCurve, sa: np.ndarray, sm: np.ndarray, count: np.ndarray, uts_Pa: float,
-                 mean_stress: str = "goodman", knockdown: float = 1.0) -> float:
+def miner_damage(
+    curve: SNCurve,
+    sa: np.ndarray,
+    sm: np.ndarray,
+    count: np.ndarray,
+    uts_Pa: float,
+    mean_stress: str = "goodman",
+    knockdown: float = 1.0,
+) -> float:
     """Palmgren-Miner damage sum_i n_i / N_i of one block of cycles.
 
     ``sa``/``sm``: amplitude and mean (Pa) of each counted cycle.  The knock-down factor K_f
@@ -185,16 +231,28 @@ def miner_damage(curve: SNCurve, sa: np.ndarray, sm: np.ndarray, count: np.ndarr
         return float(np.sum(np.asarray(count, dtype=float) / n_f))
 
 
-def safety_factor(curve: SNCurve, sa: np.ndarray, sm: np.ndarray, count: np.ndarray, uts_Pa: float,
-                  target_blocks: float, mean_stress: str = "goodman", knockdown: float = 1.0,
-                  lo: float = 1e-3, hi: float = 1e3, rtol: float = 1e-10) -> float:
+def safety_factor(
+    curve: SNCurve,
+    sa: np.ndarray,
+    sm: np.ndarray,
+    count: np.ndarray,
+    uts_Pa: float,
+    target_blocks: float,
+    mean_stress: str = "goodman",
+    knockdown: float = 1.0,
+    lo: float = 1e-3,
+    hi: float = 1e3,
+    rtol: float = 1e-10,
+) -> float:
     """Factor on the alternating stresses that brings the life to ``target_blocks`` (see module doc).
 
     Returns ``inf`` if even ``hi`` times the amplitudes leaves target_blocks * D < 1 and 0 if
     ``lo`` times them already fails.
     """
+
     def over(s: float) -> bool:
         return target_blocks * miner_damage(curve, s * np.asarray(sa), sm, count, uts_Pa, mean_stress, knockdown) >= 1.0
+
     if not np.any(np.asarray(sa) > 0):
         return math.inf
     if not over(hi):
@@ -238,21 +296,41 @@ class TNCurve:
             return np.where(R > 0, self.K(mean_ratio) * R ** (-self.M), np.inf)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "M": self.M, "log10_a": self.log10_a, "b_mean": self.b_mean,
-                "basis": self.basis, "source": self.source, "verification": self.verification}
+        return {
+            "name": self.name,
+            "M": self.M,
+            "log10_a": self.log10_a,
+            "b_mean": self.b_mean,
+            "basis": self.basis,
+            "source": self.source,
+            "verification": self.verification,
+        }
 
 
 _API = "API RP 2SK, 3rd ed. (2005), fatigue T-N curves (N R^M = K)"
 _DNV = "DNV-OS-E301 Position mooring, Ch.2 Sec.2, fatigue design curves n_c(s) = a_D s^-m"
-_CHECKED = ("not read in the standard here; the same M and K appear in two independent public "
-            "mooring codes")
+_CHECKED = "not read in the standard here; the same M and K appear in two independent public mooring codes"
 TN_CURVES: dict[str, TNCurve] = {
     "api-rp-2sk-six-strand": TNCurve("api-rp-2sk-six-strand", 4.09, 3.20, 2.79, "mbf", _API, _CHECKED),
     "api-rp-2sk-spiral-strand": TNCurve("api-rp-2sk-spiral-strand", 5.05, 3.25, 3.43, "mbf", _API, _CHECKED),
-    "dnv-os-e301-six-strand": TNCurve("dnv-os-e301-six-strand", 4.0, math.log10(3.4e14), 0.0, "stress_MPa", _DNV,
-                                      "not read in the standard here; matches one public mooring code"),
-    "dnv-os-e301-spiral-strand": TNCurve("dnv-os-e301-spiral-strand", 4.8, math.log10(1.7e17), 0.0, "stress_MPa",
-                                         _DNV, "not read in the standard here; matches one public mooring code"),
+    "dnv-os-e301-six-strand": TNCurve(
+        "dnv-os-e301-six-strand",
+        4.0,
+        math.log10(3.4e14),
+        0.0,
+        "stress_MPa",
+        _DNV,
+        "not read in the standard here; matches one public mooring code",
+    ),
+    "dnv-os-e301-spiral-strand": TNCurve(
+        "dnv-os-e301-spiral-strand",
+        4.8,
+        math.log10(1.7e17),
+        0.0,
+        "stress_MPa",
+        _DNV,
+        "not read in the standard here; matches one public mooring code",
+    ),
 }
 
 

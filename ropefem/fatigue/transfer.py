@@ -7,10 +7,12 @@ tension with a monotone piecewise-cubic Hermite interpolant (PCHIP; Fritsch & Ca
 SIAM J. Numer. Anal. 17:238-246): contact makes stress vs tension mildly nonlinear, and PCHIP
 neither overshoots nor creates spurious reversals, so rainflow counts are not polluted.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -31,7 +33,7 @@ def model_tension_history(case: dict[str, Any], history: Any) -> np.ndarray:
     t_rope = np.asarray(history.tension(rope), dtype=float)
     if not np.all(np.isfinite(t_rope)):
         raise CaseError("duty_cycle", "non-finite tension", "finite rope tensions", "bad load history:")
-    t_rope = np.clip(t_rope, 0.0, None)            # a rope carries no compression: slack = 0 N
+    t_rope = np.clip(t_rope, 0.0, None)  # a rope carries no compression: slack = 0 N
     sim = similitude(case)
     sim.check(t_rope, where=f"duty_cycle ({rope} rope)")
     return sim.model_tension(t_rope)
@@ -53,7 +55,7 @@ def load_levels(case: dict[str, Any], history: Any) -> list[float]:
     lo = max(float(np.min(t)), fat["low_level_fraction"] * t_max)
     p = 2.0 if fat["level_spacing"] == "quadratic" else 1.0
     levels = lo + (t_max - lo) * np.linspace(0.0, 1.0, fat["n_load_levels"]) ** p
-    levels[-1] = np.ceil(t_max * 10) / 10          # the top level must cover the peak after rounding
+    levels[-1] = np.ceil(t_max * 10) / 10  # the top level must cover the peak after rounding
     out = sorted({round(float(x), 1) for x in levels})
     return out
 
@@ -62,13 +64,13 @@ def load_levels(case: dict[str, Any], history: Any) -> list[float]:
 class StressTransfer:
     """Per-wire stress-vs-tension interpolants built from FE results at several tensions."""
 
-    tensions_N: np.ndarray               # solved levels (ascending), without the zero anchor
-    wires: list[dict[str, Any]]          # id, name, layer of each wire (FE order)
-    table: dict[str, np.ndarray]         # measure -> (n_levels, n_wires)
+    tensions_N: np.ndarray  # solved levels (ascending), without the zero anchor
+    wires: list[dict[str, Any]]  # id, name, layer of each wire (FE order)
+    table: dict[str, np.ndarray]  # measure -> (n_levels, n_wires)
     anchored_zero: bool
 
     @classmethod
-    def from_solutions(cls, solutions: Mapping[float, Mapping[str, Any]]) -> "StressTransfer":
+    def from_solutions(cls, solutions: Mapping[float, Mapping[str, Any]]) -> StressTransfer:
         if len(solutions) < 2:
             raise ValueError("the load-to-stress transfer needs FE results at >= 2 tensions")
         keys = sorted(solutions, key=float)
@@ -78,8 +80,10 @@ class StressTransfer:
             return [w for w in solutions[key]["wires"] if not str(w.get("name", "wire")).startswith("sheave")]
 
         ref = strand_wires(keys[0])
-        wires = [{"id": w.get("id", i), "name": w.get("name", f"wire_{i}"), "layer": w.get("layer", 0)}
-                 for i, w in enumerate(ref)]
+        wires = [
+            {"id": w.get("id", i), "name": w.get("name", f"wire_{i}"), "layer": w.get("layer", 0)}
+            for i, w in enumerate(ref)
+        ]
         table = {m: np.zeros((len(keys), len(wires))) for m in MEASURES}
         for k, key in enumerate(keys):
             ws = strand_wires(key)
@@ -119,8 +123,10 @@ class StressTransfer:
             raise ValueError(f"tension outside the solved range [{t[0]:g}, {t[-1]:g}] N: no extrapolation")
         ok = np.all(np.isfinite(v), axis=0)
         if not ok.any():
-            raise ValueError(f"FE results lack '{measure}' (required per wire in FieldSolution.results['wires'], "
-                             "docs/architecture.md)")
-        out = np.full((tension_N.size, v.shape[1]), np.nan)     # NaN for wires the FE gave no value
+            raise ValueError(
+                f"FE results lack '{measure}' (required per wire in FieldSolution.results['wires'], "
+                "docs/architecture.md)"
+            )
+        out = np.full((tension_N.size, v.shape[1]), np.nan)  # NaN for wires the FE gave no value
         out[:, ok] = PchipInterpolator(t, v[:, ok], axis=0)(np.clip(tension_N, t[0], t[-1]))
         return out

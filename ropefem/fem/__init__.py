@@ -3,6 +3,7 @@
 ``solve_case`` and ``FieldSolution`` are imported lazily so that ``import ropefem.fem.spec``
 (case validation) stays light.
 """
+
 from __future__ import annotations
 
 from typing import Any

@@ -10,15 +10,20 @@ layer unless ``NUMBA_THREADING_LAYER`` is set. ``ROPEFEM_NO_NUMBA=1`` forces the
 one thread with the same summation order whatever the thread count, so the result bits do not
 depend on it (tested).
 """
+
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 
+numba: Any  # the module, or None without numba (its config attributes are set at import, untyped)
 try:  # optional accelerator
-    import numba
+    import numba as _numba
     from numba import njit, prange
+
+    numba = _numba
 
     HAVE_NUMBA = os.environ.get("ROPEFEM_NO_NUMBA", "") in ("", "0")
     if "NUMBA_THREADING_LAYER" not in os.environ:
@@ -30,10 +35,10 @@ except ImportError:  # pragma: no cover - exercised where numba is absent
     numba = None
     HAVE_NUMBA = False
 
-    def njit(*_a, **_k):
+    def njit(*_a, **_k):  # type: ignore[no-redef]  # the plain-Python stand-in of numba's decorator
         return lambda f: f
 
-    prange = range
+    prange = range  # type: ignore[misc]  # numba.prange's stand-in
 
 __all__ = ["HAVE_NUMBA", "num_threads", "row_partition"]
 
@@ -58,10 +63,11 @@ def row_partition(indptr: np.ndarray, nparts: int) -> np.ndarray:
     return np.maximum.accumulate(np.minimum(s, n))
 
 
-_opts = dict(cache=True, nogil=True)
+_opts: dict[str, Any] = dict(cache=True, nogil=True)
 
 
 # --------------------------------------------------------------------------- node graph
+
 
 @njit(**_opts)
 def _node_elements(T, ns):
@@ -140,7 +146,7 @@ def _graph_rows(T, ns, nptr, nel, nchunk, count_only, indptr, indices, rowlen):
             if count_only:
                 rowlen[r] = m
             else:
-                _sort_prefix(buf, m)   # rows hold ~15-30 nodes
+                _sort_prefix(buf, m)  # rows hold ~15-30 nodes
                 s = indptr[r]
                 for i in range(m):
                     indices[s + i] = buf[i]
@@ -162,6 +168,7 @@ def node_graph(T: np.ndarray, ns: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --------------------------------------------------------------------------- CSR layout
+
 
 @njit(parallel=True, **_opts)
 def _block_csr_layout(indptr, indices, starts, csr_indptr, csr_indices):
@@ -191,6 +198,7 @@ def block_csr_layout(indptr: np.ndarray, indices: np.ndarray, idx_dtype=np.int32
 
 
 # --------------------------------------------------------------------------- element kernel
+
 
 @njit(inline="always")
 def _find(indices, lo, hi, c):
@@ -358,6 +366,7 @@ def elasticity_data(p, tv, T, dphi, W, lam, mu, indptr, indices, chunk: int = 81
 
 # --------------------------------------------------------------------------- BSR 3x3 mat-vec
 
+
 @njit(parallel=True, fastmath=True, **_opts)
 def _bsr3_matvec(indptr, indices, blocks, x, y, starts):
     # fastmath: the compiler may reorder the 9 products of a block (the same way for every
@@ -392,8 +401,12 @@ def _csr_is_block3(indptr, indices, starts, ok):
                 break
             for k in range(0, n, 3):
                 c = indices[a0 + k]
-                if c % 3 != 0 or indices[a0 + k + 1] != c + 1 or indices[a0 + k + 2] != c + 2 \
-                        or (k > 0 and c <= indices[a0 + k - 1]):
+                if (
+                    c % 3 != 0
+                    or indices[a0 + k + 1] != c + 1
+                    or indices[a0 + k + 2] != c + 2
+                    or (k > 0 and c <= indices[a0 + k - 1])
+                ):
                     good = 0
                     break
                 for i in range(1, 3):
@@ -435,7 +448,7 @@ class BSR3:
         self.starts = row_partition(indptr, num_threads())
 
     @classmethod
-    def from_csr(cls, K, dtype=np.float64) -> "BSR3":
+    def from_csr(cls, K, dtype=np.float64) -> BSR3:
         """From a scipy CSR/BSR matrix (a block-complete CSR is copied block-wise in one pass)."""
         import scipy.sparse as sp
 
@@ -452,7 +465,7 @@ class BSR3:
         B.sort_indices()
         return cls(B.indptr.astype(np.int64), B.indices.astype(np.int32), np.ascontiguousarray(B.data, dtype=dtype))
 
-    def astype(self, dtype) -> "BSR3":
+    def astype(self, dtype) -> BSR3:
         return BSR3(self.indptr, self.indices, self.blocks.astype(dtype))
 
     def diagonal(self) -> np.ndarray:
@@ -475,6 +488,7 @@ class BSR3:
 
 
 # --------------------------------------------------------------------------- CSR mat-vec (float64 K)
+
 
 @njit(parallel=True, **_opts)
 def _csr_matvec(indptr, indices, data, x, y, starts):
@@ -536,9 +550,9 @@ class CSRThreaded:
 
 # --------------------------------------------------------------------------- Galerkin P^T K P
 
+
 @njit(parallel=True, **_opts)
-def _galerkin(kptr, kind, kblk, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, starts, count_only,
-              bptr, bind, blocks):
+def _galerkin(kptr, kind, kblk, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, starts, count_only, bptr, bind, blocks):
     """Coarse blocks A1 = Ps^T K Ps (x I3) for a 3x3-block K (BSR arrays) and a scalar
     interpolation Ps (node -> coarse node, CSR p_*; its transpose pt_*). Two passes:
     count_only -> bptr[V + 1] = row length; else fill (columns sorted). Row V is summed in a
@@ -574,8 +588,9 @@ def _galerkin(kptr, kind, kblk, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, sta
 
 
 @njit(parallel=True, **_opts)
-def _galerkin_csr(kptr, kind, kdat, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, starts, count_only,
-                  bptr, bind, blocks):
+def _galerkin_csr(
+    kptr, kind, kdat, pt_ptr, pt_idx, pt_w, p_ptr, p_idx, p_w, nv, starts, count_only, bptr, bind, blocks
+):
     """As ``_galerkin`` for a block-complete CSR K read in place (no block copy)."""
     for t in prange(starts.shape[0] - 1):
         mark = np.full(nv, -1, np.int64)
@@ -661,6 +676,7 @@ def galerkin_bsr(K: BSR3, Ps):
 
 
 # --------------------------------------------------------------------------- Dirichlet rows/columns
+
 
 @njit(parallel=True, **_opts)
 def _dirichlet_zero(indptr, indices, data, fixed, d, starts, found):

@@ -20,6 +20,7 @@ natural BSR matrix with blocksize 3 (what pyamg wants for elasticity).
 
 Units: E in Pa, coordinates in m -> K in N/m.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,9 +31,20 @@ import scipy.sparse as sp
 
 from . import _kernels as _k
 
-__all__ = ["ElasticityPattern", "elasticity_matrix", "morton_argsort", "facet_load_vector", "dof_only_basis",
-           "prepare_topology", "lame", "element_gradients", "mass_matrix",
-           "body_force_vector", "scalar_dofs", "node_coordinates"]
+__all__ = [
+    "ElasticityPattern",
+    "elasticity_matrix",
+    "morton_argsort",
+    "facet_load_vector",
+    "dof_only_basis",
+    "prepare_topology",
+    "lame",
+    "element_gradients",
+    "mass_matrix",
+    "body_force_vector",
+    "scalar_dofs",
+    "node_coordinates",
+]
 
 #: elements per kernel chunk (~1.2 kB of temporaries per P2 element)
 DEFAULT_CHUNK = 200000
@@ -149,8 +161,17 @@ def _lookup(indptr: np.ndarray, indices: np.ndarray, ns: int, r: np.ndarray, c: 
         data = np.arange(indices.shape[0], dtype=np.float64)  # exact for < 2^53 entries
         out = np.empty(r.size, dtype=np.float64)
         it = indices.dtype
-        _sparsetools.csr_sample_values(ns, ns, indptr, indices, data, r.size, np.ascontiguousarray(r, dtype=it).ravel(),
-                                       np.ascontiguousarray(c, dtype=it).ravel(), out)
+        _sparsetools.csr_sample_values(
+            ns,
+            ns,
+            indptr,
+            indices,
+            data,
+            r.size,
+            np.ascontiguousarray(r, dtype=it).ravel(),
+            np.ascontiguousarray(c, dtype=it).ravel(),
+            out,
+        )
         return out.astype(np.intp).reshape(r.shape)
     except (ImportError, AttributeError, TypeError, ValueError):
         rows = np.repeat(np.arange(ns, dtype=np.int64), np.diff(indptr))
@@ -223,7 +244,7 @@ class ElasticityPattern:
         return int(self.tind.shape[0])
 
     @classmethod
-    def from_basis(cls, basis, fast: bool | None = None) -> "ElasticityPattern":
+    def from_basis(cls, basis, fast: bool | None = None) -> ElasticityPattern:
         """Pattern of ``basis``; ``fast`` (default: numba available) picks the compiled path."""
         if fast is None:
             fast = _k.HAVE_NUMBA
@@ -243,14 +264,15 @@ class ElasticityPattern:
         return cls(ns, indptr, indices, ci, cj, tind, fast=True, order=order, T=T, tv=tv, p=p)
 
     @classmethod
-    def _from_basis_numpy(cls, basis) -> "ElasticityPattern":
+    def _from_basis_numpy(cls, basis) -> ElasticityPattern:
         T = scalar_dofs(basis).astype(np.int32)  # (nb, ne)
         nb, ne = T.shape
         ns = basis.N // 3
         # node-node graph E E^T, E = node x element incidence: scipy's sparse product (C++)
         # instead of a COO of all element pairs + duplicate summation
-        inc = sp.csr_matrix((np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne, dtype=np.int32), nb))),
-                            shape=(ns, ne))
+        inc = sp.csr_matrix(
+            (np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne, dtype=np.int32), nb))), shape=(ns, ne)
+        )
         G = (inc @ inc.T).tocsr()
         del inc
         G.sort_indices()
@@ -285,8 +307,19 @@ class ElasticityPattern:
         cols3 = (3 * indices[:, None] + np.arange(3)).astype(idx_dtype)
         for i in range(3):
             ci[row3 + i * rl] = cols3
-        return cls(ns, indptr, indices, csr_indptr.astype(idx_dtype), ci.reshape(-1), _tind(basis), fast=False,
-                   pos=pos.reshape(ne, nb * nb), tpos=tpos, csr_row3=row3, rowlen=rl)
+        return cls(
+            ns,
+            indptr,
+            indices,
+            csr_indptr.astype(idx_dtype),
+            ci.reshape(-1),
+            _tind(basis),
+            fast=False,
+            pos=pos.reshape(ne, nb * nb),
+            tpos=tpos,
+            csr_row3=row3,
+            rowlen=rl,
+        )
 
     def csr(self, data: np.ndarray) -> sp.csr_matrix:
         """CSR matrix from its data array in this pattern's layout (shares the index arrays)."""
@@ -310,6 +343,7 @@ class ElasticityPattern:
             raise ValueError(f"fmt={fmt!r}: choose 'csr' or 'bsr'")
         # CSR row 3r+i holds, block by block, the triples comp[i, p, 0:3]: scatter 24-byte rows
         data = np.empty((3 * self.nnzb, 3))
+        assert self.csr_row3 is not None and self.rowlen is not None
         for i in range(3):
             data[self.csr_row3 + i * self.rowlen] = comp[i]
         K = sp.csr_matrix((data.reshape(-1), self.csr_indices, self.csr_indptr), shape=(n, n))
@@ -327,8 +361,16 @@ def _elem_arrays(v, ne: int, name: str) -> np.ndarray:
     return a
 
 
-def elasticity_matrix(basis, E_elem, nu_elem, *, pattern: ElasticityPattern | None = None,
-                      fmt: str = "csr", chunk: int = DEFAULT_CHUNK, intorder: int | None = None):
+def elasticity_matrix(
+    basis,
+    E_elem,
+    nu_elem,
+    *,
+    pattern: ElasticityPattern | None = None,
+    fmt: str = "csr",
+    chunk: int = DEFAULT_CHUNK,
+    intorder: int | None = None,
+):
     """Isotropic linear-elastic stiffness matrix (N/m) on a skfem ``ElementVector`` basis.
 
     Parameters
@@ -374,16 +416,34 @@ def elasticity_matrix(basis, E_elem, nu_elem, *, pattern: ElasticityPattern | No
             raise ValueError("curved MeshTet2 needs the compiled pattern (ElasticityPattern.from_basis(fast=True))")
         o = pat.order
         X = np.ascontiguousarray(node_coordinates(basis).T)
-        data = _k.elasticity_data(pat.p, pat.tv, pat.T, np.ascontiguousarray(dphi), np.ascontiguousarray(W),
-                                  np.ascontiguousarray(lam[o]), np.ascontiguousarray(mu[o]), pat.indptr, pat.indices,
-                                  X=X)
+        data = _k.elasticity_data(
+            pat.p,
+            pat.tv,
+            pat.T,
+            np.ascontiguousarray(dphi),
+            np.ascontiguousarray(W),
+            np.ascontiguousarray(lam[o]),
+            np.ascontiguousarray(mu[o]),
+            pat.indptr,
+            pat.indices,
+            X=X,
+        )
         return _finish(pat, data, fmt)
     if pat.fast:
         # compiled: element matrices (4-point rule for P2, both halves from the a <= b pairs)
         # summed straight into the CSR data array, threads split by rows (deterministic)
         o = pat.order
-        data = _k.elasticity_data(pat.p, pat.tv, pat.T, np.ascontiguousarray(dphi), np.ascontiguousarray(W),
-                                  np.ascontiguousarray(lam[o]), np.ascontiguousarray(mu[o]), pat.indptr, pat.indices)
+        data = _k.elasticity_data(
+            pat.p,
+            pat.tv,
+            pat.T,
+            np.ascontiguousarray(dphi),
+            np.ascontiguousarray(W),
+            np.ascontiguousarray(lam[o]),
+            np.ascontiguousarray(mu[o]),
+            pat.indptr,
+            pat.indices,
+        )
         return _finish(pat, data, fmt)
     # reference tensor M[k, l, a, b] = sum_q w_q dphi_a/dX_k dphi_b/dX_l (exact for affine tets)
     M = np.einsum("q,qak,qbl->klab", W, dphi, dphi).reshape(9, nb * nb)
@@ -396,6 +456,7 @@ def elasticity_matrix(basis, E_elem, nu_elem, *, pattern: ElasticityPattern | No
         # C_ij[e, (k, l)] = |J| invJ[k, i] invJ[l, j]  ->  S_ij = C_ij @ M  (one BLAS GEMM per component)
         Cc = {(i, j): (Jd[:, i, :, None] * Jt[:, j, None, :]).reshape(-1, 9) for i in range(3) for j in range(3)}
         l_, m_ = lam[sl, None], mu[sl, None]
+        assert pat.pos is not None
         idx = pat.pos[sl].ravel()
         for i in range(3):
             k, l = [c for c in range(3) if c != i]
@@ -447,6 +508,7 @@ def mass_matrix(basis, density_elem, *, pattern: ElasticityPattern | None = None
             _k._scatter_chunk(pat.T, s0, s1, Ke, pat.indptr, pat.indices, starts, data)
         return _finish(pat, data, fmt)
     Me = (rho * detJ)[:, None] * Mref.ravel()[None, :]
+    assert pat.pos is not None
     m = np.bincount(pat.pos.ravel(), weights=Me.ravel(), minlength=pat.nnzb)
     comp = np.zeros((3, pat.nnzb, 3))
     for i in range(3):

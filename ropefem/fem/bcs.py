@@ -11,6 +11,7 @@
   end rotation 'fixed' -> theta = 0 (the reaction is the end torque), 'free' -> torque = 0
   (Utting & Jones' two end conditions).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -20,6 +21,7 @@ import numpy as np
 from ropefem.schema import CaseError
 
 from .newton import Controls
+from .spec import require_load
 
 __all__ = ["facets_named", "face_dofs", "strand_controls"]
 
@@ -37,7 +39,9 @@ def face_dofs(basis, facets: np.ndarray) -> np.ndarray:
     return np.asarray(basis.get_dofs(facets).all(), dtype=np.int64)
 
 
-def strand_controls(basis, info: dict[str, Any], load: dict[str, Any], axial_force_N: float | None) -> tuple[Controls, dict]:
+def strand_controls(
+    basis, info: dict[str, Any], load: dict[str, Any], axial_force_N: float | None
+) -> tuple[Controls, dict]:
     """Controls for the strand: end0 and sheave bore clamped, end1 on a rigid plate."""
     mesh = basis.mesh
     f0, f1 = facets_named(mesh, "_end0"), facets_named(mesh, "_end1")
@@ -52,8 +56,8 @@ def strand_controls(basis, info: dict[str, Any], load: dict[str, Any], axial_for
     a = np.asarray(e1["axis"], dtype=float)
     a /= np.linalg.norm(a)
     c = np.asarray(e1["point_m"], dtype=float)
-    X = np.asarray(basis.doflocs)                         # (3, N) coordinates of every DOF
-    comp = np.arange(basis.N) % 3                         # interleaved DOF order 3k + c
+    X = np.asarray(basis.doflocs)  # (3, N) coordinates of every DOF
+    comp = np.arange(basis.N) % 3  # interleaved DOF order 3k + c
     axial = np.zeros(basis.N)
     axial[d1] = a[comp[d1]]
     rot = np.cross(a[None, :], (X[:, d1].T - c[None, :]))  # a x (x - c)
@@ -67,11 +71,16 @@ def strand_controls(basis, info: dict[str, Any], load: dict[str, Any], axial_for
     elif disp is not None:
         ctl.add("axial", axial, "displacement", float(disp))
     else:
-        raise CaseError("load.axial_force_N", None, "a force (N) or load.axial_displacement_m", "missing load")
+        require_load(load)
     if load.get("end_rotation", "fixed") == "free":
         ctl.add("twist", twist, "force", 0.0)
     else:
         ctl.add("twist", twist, "displacement", 0.0)
-    meta = {"end0_dofs": int(d0.size), "end1_dofs": int(d1.size), "bore_dofs": int(db.size),
-            "end1_axis": a.tolist(), "end1_point_m": c.tolist()}
+    meta = {
+        "end0_dofs": int(d0.size),
+        "end1_dofs": int(d1.size),
+        "bore_dofs": int(db.size),
+        "end1_axis": a.tolist(),
+        "end1_point_m": c.tolist(),
+    }
     return ctl, meta

@@ -36,23 +36,42 @@ Friction (:mod:`ropefem.fem.friction`) uses the displacement-jump data each ``Co
 carries (``jump_vals``, ``jump_dofs``: the same trace shape functions and DOFs as the gap row)
 to build its tangential rows; the frictionless operator is unchanged.
 """
+
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-__all__ = ["Surface", "ContactRows", "ContactOperator", "triangle_rule", "trace_shape",
-           "facet_dofs", "outward_normals", "vertex_normals", "edge_sags", "sag_at",
-           "closest_point_on_triangles", "find_pairs",
-           "build_pair", "build_rigid", "assemble_operator", "RigidCylinder", "RigidGroove", "RigidPlane"]
+__all__ = [
+    "Surface",
+    "ContactRows",
+    "ContactOperator",
+    "triangle_rule",
+    "trace_shape",
+    "facet_dof_table",
+    "outward_normals",
+    "vertex_normals",
+    "edge_sags",
+    "sag_at",
+    "closest_point_on_triangles",
+    "find_pairs",
+    "build_pair",
+    "build_rigid",
+    "assemble_operator",
+    "RigidCylinder",
+    "RigidGroove",
+    "RigidPlane",
+]
 
 
 # --------------------------------------------------------------------------- geometry helpers
+
 
 def triangle_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
     """Barycentric points (nq, 3) and weights (nq,) summing to 1 on the reference triangle.
@@ -82,11 +101,12 @@ def trace_shape(lam: np.ndarray, order: int) -> np.ndarray:
     l0, l1, l2 = lam[:, 0], lam[:, 1], lam[:, 2]
     if order == 1:
         return lam.copy()
-    return np.stack([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1),
-                     4 * l0 * l1, 4 * l1 * l2, 4 * l0 * l2], axis=1)
+    return np.stack(
+        [l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1), 4 * l0 * l1, 4 * l1 * l2, 4 * l0 * l2], axis=1
+    )
 
 
-def facet_dofs(basis, facets: np.ndarray) -> np.ndarray:
+def facet_dof_table(basis, facets: np.ndarray) -> np.ndarray:
     """Global DOFs (nf, nloc, 3) of boundary facets on a vector P1/P2 basis.
 
     Local order: the facet's three vertices (``mesh.facets`` order), then (P2) the edge DOFs of
@@ -94,12 +114,12 @@ def facet_dofs(basis, facets: np.ndarray) -> np.ndarray:
     """
     mesh = basis.mesh
     facets = np.asarray(facets, dtype=np.int64)
-    tri = mesh.facets[:, facets]                              # (3, nf)
-    vd = basis.nodal_dofs[:, tri].transpose(2, 1, 0)          # (nf, 3 verts, 3 comps)
+    tri = mesh.facets[:, facets]  # (3, nf)
+    vd = basis.nodal_dofs[:, tri].transpose(2, 1, 0)  # (nf, 3 verts, 3 comps)
     if basis.edge_dofs.shape[1] == 0 or basis.edge_dofs.size == 0:
         return vd
-    f2e = mesh.f2e[:, facets]                                 # (3, nf)
-    ev = mesh.edges[:, f2e]                                   # (2, 3, nf)
+    f2e = mesh.f2e[:, facets]  # (3, nf)
+    ev = mesh.edges[:, f2e]  # (2, 3, nf)
     # local edge index from the vertex the edge does NOT touch: v2 -> (0,1)=0, v0 -> (1,2)=1, v1 -> (0,2)=2
     slot = np.empty((3, facets.size), dtype=np.int64)
     for k in range(3):
@@ -131,7 +151,7 @@ def outward_normals(mesh, facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n, 0.5 * area2
 
 
-def vertex_normals(mesh, facets: np.ndarray, normals: np.ndarray, areas: np.ndarray) -> np.ndarray:
+def vertex_normals(mesh, facets: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Unit vertex normals (nnodes, 3) from the given facets (zero elsewhere), with N. Max's
     weights (J. Graphics Tools 4(2), 1999: sum of e1 x e2 / (|e1|^2 |e2|^2) over the corners),
     exact for vertices on a sphere - area weights are only first-order accurate, which would
@@ -166,8 +186,9 @@ def edge_sags(mesh, facets: np.ndarray, vn: np.ndarray) -> np.ndarray:
 
 def sag_at(lam: np.ndarray, sags: np.ndarray) -> np.ndarray:
     """Sag interpolated at barycentric points: sum_edges 4 lambda_i lambda_j s_ij."""
-    return 4 * (lam[:, 0] * lam[:, 1] * sags[:, 0] + lam[:, 1] * lam[:, 2] * sags[:, 1]
-                + lam[:, 0] * lam[:, 2] * sags[:, 2])
+    return 4 * (
+        lam[:, 0] * lam[:, 1] * sags[:, 0] + lam[:, 1] * lam[:, 2] * sags[:, 1] + lam[:, 0] * lam[:, 2] * sags[:, 2]
+    )
 
 
 def closest_point_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -214,6 +235,7 @@ def closest_point_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: n
 
 # --------------------------------------------------------------------------- data
 
+
 @dataclass
 class Surface:
     """A contact surface: boundary facets of one body (a wire's lateral face, a sheave groove)."""
@@ -223,22 +245,22 @@ class Surface:
     facets: np.ndarray
     E_Pa: float
     nu: float
-    radius_m: float | None = None   # curvature radius for the Hertz estimate (<0 concave), if known
-    kind: str = "wire"              # 'wire' or 'sheave'
+    radius_m: float | None = None  # curvature radius for the Hertz estimate (<0 concave), if known
+    kind: str = "wire"  # 'wire' or 'sheave'
 
 
 @dataclass
 class ContactRows:
     """Slave quadrature points of one contact pair (or one surface against a rigid obstacle)."""
 
-    pair: tuple[int, int]           # (slave body, master body); master -1 = rigid obstacle
+    pair: tuple[int, int]  # (slave body, master body); master -1 = rigid obstacle
     names: tuple[str, str]
-    B: sp.csr_matrix                # (nrows, ndof) gap operator
-    g0: np.ndarray                  # (nrows,) initial gap (m), after adjustment
-    w: np.ndarray                   # (nrows,) quadrature weights (m^2)
-    x: np.ndarray                   # (nrows, 3) slave point coordinates (m)
-    normal: np.ndarray              # (nrows, 3) master normal
-    slave_facet: np.ndarray         # (nrows,) mesh facet index of the slave point
+    B: sp.csr_matrix  # (nrows, ndof) gap operator
+    g0: np.ndarray  # (nrows,) initial gap (m), after adjustment
+    w: np.ndarray  # (nrows,) quadrature weights (m^2)
+    x: np.ndarray  # (nrows, 3) slave point coordinates (m)
+    normal: np.ndarray  # (nrows, 3) master normal
+    slave_facet: np.ndarray  # (nrows,) mesh facet index of the slave point
     penalty_Pa_per_m: float
     h_m: float
     max_adjusted_overlap_m: float
@@ -246,8 +268,8 @@ class ContactRows:
     # displacement jump u_s(xi_s) - u_m(xi_m) = sum_a jump_vals[r, a] u[jump_dofs[r, a, :]] (3-vector):
     # signed trace shape values (+ slave, - master) and their DOFs (x, y, z). The gap row is
     # B[r] = n . jump; friction (ropefem.fem.friction) builds its tangential rows from the same data.
-    jump_vals: np.ndarray | None = field(repr=False, default=None)   # (nrows, nloc_s [+ nloc_m])
-    jump_dofs: np.ndarray | None = field(repr=False, default=None)   # (nrows, nloc_s [+ nloc_m], 3)
+    jump_vals: np.ndarray | None = field(repr=False, default=None)  # (nrows, nloc_s [+ nloc_m])
+    jump_dofs: np.ndarray | None = field(repr=False, default=None)  # (nrows, nloc_s [+ nloc_m], 3)
 
 
 @dataclass
@@ -258,7 +280,7 @@ class ContactOperator:
     g0: np.ndarray
     w: np.ndarray
     eps: np.ndarray
-    row_pair: np.ndarray            # (nrows,) index into ``pairs``
+    row_pair: np.ndarray  # (nrows,) index into ``pairs``
     pairs: list[ContactRows]
     BT: sp.csr_matrix | None = None
 
@@ -272,7 +294,7 @@ class ContactOperator:
     def gap(self, u: np.ndarray) -> np.ndarray:
         return self.g0 + self.B @ u
 
-    def with_penalty_scale(self, factor: float) -> "ContactOperator":
+    def with_penalty_scale(self, factor: float) -> ContactOperator:
         """The same rows with every penalty times ``factor`` (shares B and B^T: no new transpose)."""
         out = copy.copy(self)
         out.eps = self.eps * float(factor)
@@ -299,6 +321,7 @@ class ContactOperator:
 
 
 # --------------------------------------------------------------------------- pair search
+
 
 def find_pairs(mesh, surfaces: Sequence[Surface], search_m: float) -> list[tuple[int, int]]:
     """Surface pairs (slave, master) that come within ``search_m`` of each other (KD-tree over the
@@ -345,25 +368,37 @@ def _slave_points(mesh, basis, s: Surface, order: int, qorder: int, curvature: b
     n_s, A_s = outward_normals(mesh, s.facets)
     P = mesh.p.T
     tri = mesh.facets[:, s.facets].T
-    X = np.einsum("qk,fkd->fqd", lamq, P[tri])                  # (nf, nq, 3)
+    X = np.einsum("qk,fkd->fqd", lamq, P[tri])  # (nf, nq, 3)
     w = A_s[:, None] * wq[None, :]
     sag = np.zeros((len(s.facets), lamq.shape[0]))
     if curvature:
         es = edge_sags(mesh, s.facets, vn)
         for q in range(lamq.shape[0]):
-            sag[:, q] = sag_at(np.repeat(lamq[q:q + 1], len(s.facets), axis=0), es)
-    N = trace_shape(lamq, order)                                 # (nq, nloc)
+            sag[:, q] = sag_at(np.repeat(lamq[q : q + 1], len(s.facets), axis=0), es)
+    N = trace_shape(lamq, order)  # (nq, nloc)
     return X, w, n_s, sag, N, lamq
 
 
-def build_pair(mesh, basis, slave: Surface, master: Surface, *, search_m: float, penalty_factor: float,
-               order: int, qorder: int = 4, curvature: bool = True, k_candidates: int = 8,
-               vn: np.ndarray | None = None, names: tuple[str, str] | None = None) -> ContactRows | None:
+def build_pair(
+    mesh,
+    basis,
+    slave: Surface,
+    master: Surface,
+    *,
+    search_m: float,
+    penalty_factor: float,
+    order: int,
+    qorder: int = 4,
+    curvature: bool = True,
+    k_candidates: int = 8,
+    vn: np.ndarray | None = None,
+    names: tuple[str, str] | None = None,
+) -> ContactRows | None:
     """Gap operator rows of slave surface ``slave`` against master surface ``master``."""
     if vn is None:
         allf = np.concatenate([slave.facets, master.facets])
         nrm, ar = outward_normals(mesh, allf)
-        vn = vertex_normals(mesh, allf, nrm, ar)
+        vn = vertex_normals(mesh, allf, nrm)
     X, w, n_s, sag_s, N, lamq = _slave_points(mesh, basis, slave, order, qorder, curvature, vn)
     nf, nq = w.shape
     Xq = X.reshape(-1, 3)
@@ -391,10 +426,10 @@ def build_pair(mesh, basis, slave: Surface, master: Surface, *, search_m: float,
     d[~valid] = np.inf
     best = np.argmin(d, axis=1)
     rows_k = np.arange(idx.size) * k + best
-    mf = cc[np.arange(idx.size), best]                           # master facet (local index)
+    mf = cc[np.arange(idx.size), best]  # master facet (local index)
     lam_m, Ym, dmin = lam[rows_k], Y[rows_k], d[np.arange(idx.size), best]
     n_m, _ = outward_normals(mesh, master.facets[mf])
-    fs = idx // nq                                               # slave facet (local index)
+    fs = idx // nq  # slave facet (local index)
     qs = idx % nq
     facing = np.einsum("ij,ij->i", n_m, n_s[fs]) < -0.5
     g = np.einsum("ij,ij->i", n_m, Xq[idx] - Ym)
@@ -409,25 +444,39 @@ def build_pair(mesh, basis, slave: Surface, master: Surface, *, search_m: float,
     adj = float(max(0.0, -g.min()))
     g0 = np.maximum(g, 0.0)
     # gap operator rows: + N_a(lam_s) n at slave DOFs, - N_b(lam_m) n at master DOFs
-    sd = facet_dofs(basis, slave.facets[fs])                    # (nr, nloc, 3)
-    md = facet_dofs(basis, master.facets[mf])
-    Ns = N[qs]                                                   # (nr, nloc)
+    sd = facet_dof_table(basis, slave.facets[fs])  # (nr, nloc, 3)
+    md = facet_dof_table(basis, master.facets[mf])
+    Ns = N[qs]  # (nr, nloc)
     Nm = trace_shape(lam_m, order)
-    vals = np.concatenate([(Ns[:, :, None] * n_m[:, None, :]).reshape(nr, -1),
-                           (-Nm[:, :, None] * n_m[:, None, :]).reshape(nr, -1)], axis=1)
+    vals = np.concatenate(
+        [(Ns[:, :, None] * n_m[:, None, :]).reshape(nr, -1), (-Nm[:, :, None] * n_m[:, None, :]).reshape(nr, -1)],
+        axis=1,
+    )
     cols = np.concatenate([sd.reshape(nr, -1), md.reshape(nr, -1)], axis=1)
     rows = np.repeat(np.arange(nr), cols.shape[1])
     B = sp.csr_matrix((vals.ravel(), (rows, cols.ravel())), shape=(nr, basis.N))
     h = _mean_edge(mesh, slave.facets)
     E = min(slave.E_Pa, master.E_Pa)
-    return ContactRows(pair=(slave.body, master.body), names=names or (slave.name, master.name), B=B, g0=g0,
-                       w=w[fs, qs], x=X[fs, qs], normal=n_m, slave_facet=slave.facets[fs],
-                       penalty_Pa_per_m=penalty_factor * E / h, h_m=h, max_adjusted_overlap_m=adj,
-                       surfaces=(slave, master), jump_vals=np.concatenate([Ns, -Nm], axis=1),
-                       jump_dofs=np.concatenate([sd, md], axis=1))
+    return ContactRows(
+        pair=(slave.body, master.body),
+        names=names or (slave.name, master.name),
+        B=B,
+        g0=g0,
+        w=w[fs, qs],
+        x=X[fs, qs],
+        normal=n_m,
+        slave_facet=slave.facets[fs],
+        penalty_Pa_per_m=penalty_factor * E / h,
+        h_m=h,
+        max_adjusted_overlap_m=adj,
+        surfaces=(slave, master),
+        jump_vals=np.concatenate([Ns, -Nm], axis=1),
+        jump_dofs=np.concatenate([sd, md], axis=1),
+    )
 
 
 # --------------------------------------------------------------------------- rigid obstacles
+
 
 @dataclass(frozen=True)
 class RigidCylinder:
@@ -475,19 +524,30 @@ class RigidGroove:
         z = r @ a
         rp = r - z[:, None] * a
         rho = np.linalg.norm(rp, axis=1)
-        c = rp / rho[:, None] * self.pitch_radius_m               # nearest point of the groove circle
+        c = rp / rho[:, None] * self.pitch_radius_m  # nearest point of the groove circle
         v = x - np.asarray(self.center, float) - c
         d = np.linalg.norm(v, axis=1)
         return self.groove_radius_m - d, -v / d[:, None]
 
 
-def build_rigid(mesh, basis, slave: Surface, obstacle: Any, *, search_m: float, penalty_factor: float,
-                order: int, qorder: int = 4, curvature: bool = True, vn: np.ndarray | None = None,
-                name: str = "rigid") -> ContactRows | None:
+def build_rigid(
+    mesh,
+    basis,
+    slave: Surface,
+    obstacle: Any,
+    *,
+    search_m: float,
+    penalty_factor: float,
+    order: int,
+    qorder: int = 4,
+    curvature: bool = True,
+    vn: np.ndarray | None = None,
+    name: str = "rigid",
+) -> ContactRows | None:
     """Rows of ``slave`` against a rigid analytic obstacle (``gap_normal(x) -> (g, n)``)."""
     if vn is None:
         nrm, ar = outward_normals(mesh, slave.facets)
-        vn = vertex_normals(mesh, slave.facets, nrm, ar)
+        vn = vertex_normals(mesh, slave.facets, nrm)
     X, w, n_s, sag_s, N, lamq = _slave_points(mesh, basis, slave, order, qorder, curvature, vn)
     nf, nq = w.shape
     Xq = X.reshape(-1, 3)
@@ -502,25 +562,45 @@ def build_rigid(mesh, basis, slave: Surface, obstacle: Any, *, search_m: float, 
     n, g = n[idx], g[idx]
     nr = idx.size
     adj = float(max(0.0, -g.min()))
-    sd = facet_dofs(basis, slave.facets[fs])
+    sd = facet_dof_table(basis, slave.facets[fs])
     vals = (N[qs][:, :, None] * n[:, None, :]).reshape(nr, -1)
     cols = sd.reshape(nr, -1)
-    B = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(nr), cols.shape[1]), cols.ravel())),
-                      shape=(nr, basis.N))
+    B = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(nr), cols.shape[1]), cols.ravel())), shape=(nr, basis.N))
     h = _mean_edge(mesh, slave.facets)
-    return ContactRows(pair=(slave.body, -1), names=(slave.name, name), B=B, g0=np.maximum(g, 0.0), w=w[fs, qs],
-                       x=X[fs, qs], normal=n, slave_facet=slave.facets[fs],
-                       penalty_Pa_per_m=penalty_factor * slave.E_Pa / h, h_m=h, max_adjusted_overlap_m=adj,
-                       surfaces=(slave, None), jump_vals=np.ascontiguousarray(N[qs]), jump_dofs=sd)
+    return ContactRows(
+        pair=(slave.body, -1),
+        names=(slave.name, name),
+        B=B,
+        g0=np.maximum(g, 0.0),
+        w=w[fs, qs],
+        x=X[fs, qs],
+        normal=n,
+        slave_facet=slave.facets[fs],
+        penalty_Pa_per_m=penalty_factor * slave.E_Pa / h,
+        h_m=h,
+        max_adjusted_overlap_m=adj,
+        surfaces=(slave, None),
+        jump_vals=np.ascontiguousarray(N[qs]),
+        jump_dofs=sd,
+    )
 
 
 def assemble_operator(rows: Sequence[ContactRows], ndof: int) -> ContactOperator:
     rows = [r for r in rows if r is not None]
     if not rows:
-        return ContactOperator(B=sp.csr_matrix((0, ndof)), g0=np.zeros(0), w=np.zeros(0), eps=np.zeros(0),
-                               row_pair=np.zeros(0, dtype=np.int64), pairs=[])
+        return ContactOperator(
+            B=sp.csr_matrix((0, ndof)),
+            g0=np.zeros(0),
+            w=np.zeros(0),
+            eps=np.zeros(0),
+            row_pair=np.zeros(0, dtype=np.int64),
+            pairs=[],
+        )
     return ContactOperator(
-        B=sp.vstack([r.B for r in rows]).tocsr(), g0=np.concatenate([r.g0 for r in rows]),
+        B=sp.vstack([r.B for r in rows]).tocsr(),
+        g0=np.concatenate([r.g0 for r in rows]),
         w=np.concatenate([r.w for r in rows]),
         eps=np.concatenate([np.full(r.g0.size, r.penalty_Pa_per_m) for r in rows]),
-        row_pair=np.concatenate([np.full(r.g0.size, k) for k, r in enumerate(rows)]), pairs=list(rows))
+        row_pair=np.concatenate([np.full(r.g0.size, k) for k, r in enumerate(rows)]),
+        pairs=list(rows),
+    )

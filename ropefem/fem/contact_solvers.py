@@ -38,6 +38,7 @@ the policy ``refresh`` decides what is redone:
 The solution is always that of the operator passed to ``solve`` (CG with the true K_t); the
 reuse only changes the iteration count.
 """
+
 from __future__ import annotations
 
 import time
@@ -77,7 +78,7 @@ class SumMatrix:
     def diagonal(self) -> np.ndarray:
         return self.base.diagonal() + self.low.diagonal()
 
-    def astype(self, dtype) -> "SumMatrix":
+    def astype(self, dtype) -> SumMatrix:
         return SumMatrix(self.base.astype(dtype), self.low.astype(dtype))
 
     def tocsr(self) -> sp.csr_matrix:
@@ -116,8 +117,9 @@ def node_bodies(element_nodes: np.ndarray, body_elem: np.ndarray, n_nodes: int) 
     return nb
 
 
-def body_aggregates(A: sp.spmatrix, node_body: np.ndarray, theta: float = 0.0,
-                    blocksize: int = 3, radius: int = 1) -> sp.csr_matrix:
+def body_aggregates(
+    A: sp.spmatrix, node_body: np.ndarray, theta: float = 0.0, blocksize: int = 3, radius: int = 1
+) -> sp.csr_matrix:
     """Smoothed-aggregation aggregates (n_nodes x n_aggregates) that never cross a body boundary.
 
     Symmetric strength of connection of the 3x3-block graph of ``A`` (pyamg, ``theta``), with
@@ -160,29 +162,48 @@ class ContactAMGSolver:
     """
 
     name = "contact-amg"
-    accepts_sum = True   # solve() takes a SumMatrix (newton.solve_contact then never forms K + K_c)
+    accepts_sum = True  # solve() takes a SumMatrix (newton.solve_contact then never forms K + K_c)
 
-    def __init__(self, node_body: np.ndarray | None = None, B: np.ndarray | None = None,
-                 P: sp.spmatrix | None = None, basis: Any = None, rtol: float = 1e-8, maxiter: int = 500,
-                 theta: float = 0.0, refresh: str = "coarse", rebuild_factor: float = 1.5,
-                 max_coarse: int = 3000, two_level_max_dofs: int = 600_000, smoother_degree: int = 2,
-                 precond_dtype: str = "float32", smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
-                 smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
-                 stall_window: int = 60, stall_factor: float = 0.9, div_factor: float = 1e6,
-                 max_levels: int | None = None, keep_coarse_lu: bool = False,
-                 aggregate_radius: int | None = None,
-                 **_ignored: Any):
+    def __init__(
+        self,
+        node_body: np.ndarray | None = None,
+        B: np.ndarray | None = None,
+        P: sp.spmatrix | None = None,
+        basis: Any = None,
+        rtol: float = 1e-8,
+        maxiter: int = 500,
+        theta: float = 0.0,
+        refresh: str = "coarse",
+        rebuild_factor: float = 1.5,
+        max_coarse: int = 3000,
+        two_level_max_dofs: int = 600_000,
+        smoother_degree: int = 2,
+        precond_dtype: str = "float32",
+        smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
+        smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
+        stall_window: int = 60,
+        stall_factor: float = 0.9,
+        div_factor: float = 1e6,
+        max_levels: int | None = None,
+        keep_coarse_lu: bool = False,
+        aggregate_radius: int | None = None,
+        **_ignored: Any,
+    ):
         if refresh not in ("coarse", "stale", "full"):
             raise ValueError(f"refresh {refresh!r}: choose 'coarse', 'stale' or 'full'")
         if node_body is None:
             raise ValueError("contact-amg needs node_body= (body id per mesh vertex)")
         self.node_body = np.asarray(node_body)
         self.B = B
-        if P is None and basis is not None and getattr(getattr(basis, "elem", None), "elem", None) is not None \
-                and int(basis.elem.elem.maxdeg) == 2:
+        if (
+            P is None
+            and basis is not None
+            and getattr(getattr(basis, "elem", None), "elem", None) is not None
+            and int(basis.elem.elem.maxdeg) == 2
+        ):
             P = p1_to_p2_prolongation(basis)
-        self.P = None if P is None else sp.csr_matrix(P)
-        self.PT = None if P is None else self.P.T.tocsr()
+        self.P: Any = None if P is None else sp.csr_matrix(P)
+        self.PT: Any = None if self.P is None else self.P.T.tocsr()
         self.rtol, self.maxiter, self.theta = float(rtol), int(maxiter), float(theta)
         self.refresh, self.rebuild_factor = refresh, float(rebuild_factor)
         self.max_coarse, self.two_level_max = int(max_coarse), int(two_level_max_dofs)
@@ -196,11 +217,11 @@ class ContactAMGSolver:
         self.keep_coarse_lu = bool(keep_coarse_lu)
         self.agg_radius = aggregate_radius
         self.agg: sp.csr_matrix | None = None
-        self._base_p1 = None      # (elastic base matrix, its P^T K P) for SumMatrix operators
+        self._base_p1 = None  # (elastic base matrix, its P^T K P) for SumMatrix operators
         self._fast_cache: dict = {}  # fast mat-vec copies of the elastic base matrix
-        self.ml = None
+        self.ml: Any = None
         self.cheb: MatvecChebyshev | None = None
-        self._K = None            # matrix the preconditioner was last built / refreshed for
+        self._K = None  # matrix the preconditioner was last built / refreshed for
         self._base_its: dict[float, int] = {}
         self._stale = False
         self.stats = {"setups": 0, "refreshes": 0, "setup_s": 0.0, "refresh_s": 0.0}
@@ -265,9 +286,16 @@ class ContactAMGSolver:
         levels = self.max_levels or (2 if A1.shape[0] <= self.two_level_max else 10)
         try:
             ml = pyamg.smoothed_aggregation_solver(
-                A1.tobsr(blocksize=(3, 3)), B=self._near_null(), max_levels=levels, max_coarse=self.max_coarse,
-                coarse_solver="splu", aggregate=[("predefined", {"AggOp": self.agg})] + ["standard"] * 8,
-                strength=("symmetric", {"theta": self.theta}), smooth=self.smooth, improve_candidates=None)
+                A1.tobsr(blocksize=(3, 3)),
+                B=self._near_null(),
+                max_levels=levels,
+                max_coarse=self.max_coarse,
+                coarse_solver="splu",
+                aggregate=[("predefined", {"AggOp": self.agg})] + ["standard"] * 8,
+                strength=("symmetric", {"theta": self.theta}),
+                smooth=self.smooth,
+                improve_candidates=None,
+            )
         except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
             raise SolverError(f"{self.name}: hierarchy setup failed: {exc} (is every body supported?)") from exc
         _csr_levels(ml, self.smoother)
@@ -351,9 +379,18 @@ class ContactAMGSolver:
         its = len(res) - 1
         self.stats["setup_s" if "setup" in how else "refresh_s"] += t1 - t0
         self.stats["cg_iterations"] = self.stats.get("cg_iterations", 0) + its
-        info = {"solver": self.name, "iterations": its, "residuals": res, "setup_s": t1 - t0, "solve_s": t2 - t1,
-                "reused_hierarchy": how != "setup", "refresh": how, "dofs": int(K.shape[0]), "rtol": self.rtol,
-                "levels": [int(lv.A.shape[0]) for lv in self.ml.levels]}
+        info = {
+            "solver": self.name,
+            "iterations": its,
+            "residuals": res,
+            "setup_s": t1 - t0,
+            "solve_s": t2 - t1,
+            "reused_hierarchy": how != "setup",
+            "refresh": how,
+            "dofs": int(K.shape[0]),
+            "rtol": self.rtol,
+            "levels": [int(lv.A.shape[0]) for lv in self.ml.levels],
+        }
         if status != "converged":
             raise SolverError(f"{self.name}: CG {status} (rtol {self.rtol:g}, maxiter {self.maxiter})", res, info)
         self._finish(how, its)
@@ -367,8 +404,16 @@ class ContactAMGSolver:
         how = self._prepare(K)
         return self._cg(K, f, self._precond, x0, K, how, t0)
 
-    def solve_bordered(self, K, C: np.ndarray, S: np.ndarray, b: np.ndarray, bq: np.ndarray,
-                       x0: np.ndarray | None = None, q0: np.ndarray | None = None):
+    def solve_bordered(
+        self,
+        K,
+        C: np.ndarray,
+        S: np.ndarray,
+        b: np.ndarray,
+        bq: np.ndarray,
+        x0: np.ndarray | None = None,
+        q0: np.ndarray | None = None,
+    ):
         """Solve [[K, C], [C^T, S]] [y; q] = [b; bq] in ONE preconditioned CG.
 
         The force-controlled amplitudes q (end-plate translation / rotation) are extra unknowns
@@ -410,6 +455,7 @@ class ContactAMGSolver:
                 z = np.ravel(z)
                 zq = sinv @ (z[n:] - W.T @ z[:n])
                 return np.concatenate([M0 @ z[:n] - W @ zq, zq])
+
             return spla.LinearOperator((n + k, n + k), matvec=ap, dtype=float)
 
         z0 = None

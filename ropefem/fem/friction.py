@@ -31,11 +31,13 @@ Everything is vectorised over the contact points (no Python loops over points). 
 displacement-controlled modes) and returns a result with the fields of
 :class:`ropefem.fem.newton.NewtonResult` plus the friction state.
 """
+
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,14 +46,31 @@ import scipy.sparse.linalg as spla
 from .contact import ContactOperator, ContactRows
 from .newton import Controls, _constrained, _dirichlet
 
-__all__ = ["OPEN", "STICK", "SLIP", "tangent_basis", "direction_rows", "FrictionOperator", "build_friction",
-           "mu_per_row", "return_map", "touchdown", "friction_jacobian", "contact_tangent", "load_path",
-           "FrictionResult", "solve_frictional", "frictional_driver", "pair_friction_summary"]
+__all__ = [
+    "OPEN",
+    "STICK",
+    "SLIP",
+    "tangent_basis",
+    "direction_rows",
+    "FrictionOperator",
+    "build_friction",
+    "mu_per_row",
+    "return_map",
+    "touchdown",
+    "friction_jacobian",
+    "contact_tangent",
+    "load_path",
+    "FrictionResult",
+    "solve_frictional",
+    "frictional_driver",
+    "pair_friction_summary",
+]
 
 OPEN, STICK, SLIP = 0, 1, 2
 
 
 # --------------------------------------------------------------------------- geometry
+
 
 def tangent_basis(n: np.ndarray, ref: np.ndarray | Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal tangent directions (t1, t2), each (nr, 3), of unit normals n (nr, 3), with
@@ -84,9 +103,15 @@ def direction_rows(rows: ContactRows, d: np.ndarray, ndof: int) -> sp.csr_matrix
 def mu_per_row(op: ContactOperator, mu_wire_wire: float, mu_wire_sheave: float) -> np.ndarray:
     """Friction coefficient per contact row: ``mu_wire_sheave`` where the master is the sheave
     (deformable groove, rigid groove or any rigid obstacle), else ``mu_wire_wire``."""
-    mu_pair = np.array([mu_wire_sheave if (r.pair[1] < 0 or (r.surfaces and r.surfaces[1] is not None
-                                                              and r.surfaces[1].kind == "sheave"))
-                        else mu_wire_wire for r in op.pairs], dtype=float)
+    mu_pair = np.array(
+        [
+            mu_wire_sheave
+            if (r.pair[1] < 0 or (r.surfaces and r.surfaces[1] is not None and r.surfaces[1].kind == "sheave"))
+            else mu_wire_wire
+            for r in op.pairs
+        ],
+        dtype=float,
+    )
     return mu_pair[op.row_pair] if op.nrows else np.zeros(0)
 
 
@@ -117,8 +142,13 @@ class FrictionOperator:
         return (self.G[n:] @ u).reshape(2, n).T
 
 
-def build_friction(op: ContactOperator, mu: np.ndarray | float, *, tangential_penalty_factor: float = 1.0,
-                   ref: Sequence[float] | None = None) -> FrictionOperator:
+def build_friction(
+    op: ContactOperator,
+    mu: np.ndarray | float,
+    *,
+    tangential_penalty_factor: float = 1.0,
+    ref: Sequence[float] | np.ndarray | None = None,
+) -> FrictionOperator:
     """Tangential operator for every row of ``op``.  eps_T = ``tangential_penalty_factor`` x eps_N
     of the pair (eps_N = penalty_factor E / h, so eps_T scales with E / h too)."""
     ndof = op.B.shape[1]
@@ -134,14 +164,17 @@ def build_friction(op: ContactOperator, mu: np.ndarray | float, *, tangential_pe
         return FrictionOperator(G=sp.csr_matrix((0, ndof)), t1=z, t2=z, mu=np.zeros(0), eps_t=np.zeros(0))
     G = sp.vstack([op.B] + T1 + T2).tocsr()
     mu_r = np.broadcast_to(np.asarray(mu, float), (op.nrows,)).copy()
-    return FrictionOperator(G=G, t1=np.concatenate(t1s), t2=np.concatenate(t2s), mu=mu_r,
-                            eps_t=float(tangential_penalty_factor) * op.eps)
+    return FrictionOperator(
+        G=G, t1=np.concatenate(t1s), t2=np.concatenate(t2s), mu=mu_r, eps_t=float(tangential_penalty_factor) * op.eps
+    )
 
 
 # --------------------------------------------------------------------------- constitutive law
 
-def return_map(gt: np.ndarray, gp: np.ndarray, pn: np.ndarray, mu: np.ndarray, eps_t: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+
+def return_map(
+    gt: np.ndarray, gp: np.ndarray, pn: np.ndarray, mu: np.ndarray, eps_t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Regularised Coulomb return map at every point.
 
     gt, gp (nr, 2): tangential gap and slip history (m); pn (nr,) normal pressure (Pa, >= 0);
@@ -157,8 +190,9 @@ def return_map(gt: np.ndarray, gp: np.ndarray, pn: np.ndarray, mu: np.ndarray, e
     return t, status, gp_new, nt
 
 
-def touchdown(gt: np.ndarray, gn: np.ndarray, gp_old: np.ndarray, gt_old: np.ndarray, gn_old: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def touchdown(
+    gt: np.ndarray, gn: np.ndarray, gp_old: np.ndarray, gt_old: np.ndarray, gn_old: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Slip reference of points that close during the increment.
 
     A point open at the start of the increment (g_N,old > 0) and closed now (g_N < 0) touches
@@ -177,29 +211,37 @@ def touchdown(gt: np.ndarray, gn: np.ndarray, gp_old: np.ndarray, gt_old: np.nda
         dgt = gt[new] - gt_old[new]
         gp[new] = gt_old[new] + lam[:, None] * dgt
         a[new] = 1.0 - lam
-        c[new] = -dgt * (gn_old[new] / den ** 2)[:, None]
+        c[new] = -dgt * (gn_old[new] / den**2)[:, None]
     return gp, a, c
 
 
-def friction_jacobian(t: np.ndarray, status: np.ndarray, nt: np.ndarray, pn: np.ndarray, mu: np.ndarray,
-                      eps_t: np.ndarray, eps_n: np.ndarray, a: np.ndarray | None = None,
-                      c: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def friction_jacobian(
+    t: np.ndarray,
+    status: np.ndarray,
+    nt: np.ndarray,
+    pn: np.ndarray,
+    mu: np.ndarray,
+    eps_t: np.ndarray,
+    eps_n: np.ndarray,
+    a: np.ndarray | None = None,
+    c: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """d t / d g_t (nr, 2, 2) and d t / d g_N (nr, 2) of the return map (consistent tangent).
 
     ``a``, ``c`` (from :func:`touchdown`): d(g_t - g_p)/d g_t = a I and d(g_t - g_p)/d g_N = c,
     so the trial traction t* = -eps_T (g_t - g_p) has d t*/d g_t = -eps_T a I, d t*/d g_N = -eps_T c."""
     nr = t.shape[0]
     a = np.ones(nr) if a is None else a
-    v = np.zeros((nr, 2)) if c is None else -eps_t[:, None] * c          # d t* / d g_N
+    v = np.zeros((nr, 2)) if c is None else -eps_t[:, None] * c  # d t* / d g_N
     I = np.eye(2)[None]
     slip = status == SLIP
     stick = status == STICK
     s = np.zeros((nr, 2))
     tn = np.linalg.norm(t[slip], axis=1)
-    s[slip] = t[slip] / np.where(tn > 0, tn, 1.0)[:, None]          # slip direction (0 where mu p_N = 0)
+    s[slip] = t[slip] / np.where(tn > 0, tn, 1.0)[:, None]  # slip direction (0 where mu p_N = 0)
     Dtt = np.zeros((nr, 2, 2))
     Dtt[stick] = -(eps_t * a)[stick, None, None] * I
-    k = mu * pn / np.where(nt > 0, nt, 1.0)                          # d t / d t* on the slip branch: k (I - s s)
+    k = mu * pn / np.where(nt > 0, nt, 1.0)  # d t / d t* on the slip branch: k (I - s s)
     Pss = I - np.einsum("ri,rj->rij", s[slip], s[slip])
     Dtt[slip] = -(k * eps_t * a)[slip, None, None] * Pss
     Dtn = np.zeros((nr, 2))
@@ -208,8 +250,9 @@ def friction_jacobian(t: np.ndarray, status: np.ndarray, nt: np.ndarray, pn: np.
     return Dtt, Dtn
 
 
-def contact_tangent(fr: FrictionOperator, w: np.ndarray, eps_n: np.ndarray, active: np.ndarray,
-                    Dtt: np.ndarray, Dtn: np.ndarray) -> sp.csr_matrix:
+def contact_tangent(
+    fr: FrictionOperator, w: np.ndarray, eps_n: np.ndarray, active: np.ndarray, Dtt: np.ndarray, Dtn: np.ndarray
+) -> sp.csr_matrix:
     """K_c = G^T C G (N/m), C block-sparse (one 3x3 block per point): the normal penalty on the
     ``active`` points and the friction Jacobian.  Unsymmetric where points slip."""
     n = fr.nrows
@@ -221,15 +264,17 @@ def contact_tangent(fr: FrictionOperator, w: np.ndarray, eps_n: np.ndarray, acti
     keep = np.any(C != 0, axis=(1, 2))
     r = np.flatnonzero(keep)
     m = r.size
-    loc = np.arange(m)[:, None] + m * np.arange(3)[None, :]         # local index of (point, N/t1/t2)
-    Cm = sp.csr_matrix((C[keep].ravel(), (np.repeat(loc, 3, axis=1).ravel(), np.tile(loc, (1, 3)).ravel())),
-                       shape=(3 * m, 3 * m))
+    loc = np.arange(m)[:, None] + m * np.arange(3)[None, :]  # local index of (point, N/t1/t2)
+    Cm = sp.csr_matrix(
+        (C[keep].ravel(), (np.repeat(loc, 3, axis=1).ravel(), np.tile(loc, (1, 3)).ravel())), shape=(3 * m, 3 * m)
+    )
     # only the rows of the contributing points: the pattern follows the contact zone
     Gs = fr.G[np.concatenate([r, r + n, r + 2 * n])]
     return (Gs.T @ Cm @ Gs).tocsr()
 
 
 # --------------------------------------------------------------------------- driver
+
 
 def load_path(ctl: Controls, steps: int) -> list[tuple[float, dict[str, float]]]:
     """Proportional loading in ``steps`` equal increments: (load factor on f, control values)."""
@@ -243,24 +288,34 @@ class FrictionResult:
     u: np.ndarray
     amplitudes: dict[str, float]
     reactions: dict[str, float]
-    active: np.ndarray                 # points with p_N > 0
-    iterations: int                    # Newton iterations over all increments
+    active: np.ndarray  # points with p_N > 0
+    iterations: int  # Newton iterations over all increments
     converged: bool
     history: list[dict[str, Any]]
     timings: dict[str, float]
     linear_info: list[dict[str, Any]]
     columns: list[np.ndarray] | None = None
-    pressure: np.ndarray | None = None          # (nrows,) Pa
-    traction: np.ndarray | None = None          # (nrows, 2) Pa in (t1, t2)
-    status: np.ndarray | None = None            # (nrows,) OPEN / STICK / SLIP
-    slip: np.ndarray | None = None              # (nrows, 2) slip history g_p (m)
+    pressure: np.ndarray | None = None  # (nrows,) Pa
+    traction: np.ndarray | None = None  # (nrows, 2) Pa in (t1, t2)
+    status: np.ndarray | None = None  # (nrows,) OPEN / STICK / SLIP
+    slip: np.ndarray | None = None  # (nrows, 2) slip history g_p (m)
     increments: list[dict[str, Any]] = field(default_factory=list)
 
 
-def solve_frictional(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, fr: FrictionOperator, ctl: Controls, *,
-                     steps: int = 4, path: Sequence[tuple[float, dict[str, float]]] | None = None,
-                     max_iter: int = 30, rtol: float = 1e-6, init_active_tol_m: float | None = None,
-                     progress: Callable[[dict], None] | None = None) -> FrictionResult:
+def solve_frictional(
+    K: sp.spmatrix,
+    f: np.ndarray,
+    op: ContactOperator,
+    fr: FrictionOperator,
+    ctl: Controls,
+    *,
+    steps: int = 4,
+    path: Sequence[tuple[float, dict[str, float]]] | None = None,
+    max_iter: int = 30,
+    rtol: float = 1e-6,
+    init_active_tol_m: float | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> FrictionResult:
     """Frictional penalty contact by full Newton per load increment.
 
     ``path``: increments (load factor on ``f``, {control name: value}); a name left out takes
@@ -277,7 +332,7 @@ def solve_frictional(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, fr: Fri
         path = load_path(ctl, steps)
     nr = op.nrows
     gp = np.zeros((nr, 2))
-    gt_old, gn_old = np.zeros((nr, 2)), op.g0.copy()      # state at the start of the increment (u = 0)
+    gt_old, gn_old = np.zeros((nr, 2)), op.g0.copy()  # state at the start of the increment (u = 0)
     nm = len(ctl.modes)
     fc = [j for j, kd in enumerate(ctl.kind) if kd == "force"]
     dc = [j for j, kd in enumerate(ctl.kind) if kd == "displacement"]
@@ -315,10 +370,16 @@ def solve_frictional(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, fr: Fri
             scale = float(np.linalg.norm(K @ u)) + float(np.linalg.norm(fk)) or 1.0
             rel = float(np.sqrt(np.linalg.norm(R[free]) ** 2 + float(Qerr @ Qerr))) / scale
             at_target = all(abs(q[j] - target[j]) <= 1e-14 * max(1.0, abs(target[j])) for j in dc)
-            rec = {"increment": k, "iteration": it, "residual": rel, "active": int(np.sum(ev["pn"] > 0)),
-                   "stick": int(np.sum(ev["st"] == STICK)), "slip": int(np.sum(ev["st"] == SLIP)),
-                   "changed": int(np.sum(ev["st"] != state["st"])) if "st" in state else -1,
-                   "penetration_max_m": float(max(0.0, -ev["gn"].min())) if nr else 0.0}
+            rec = {
+                "increment": k,
+                "iteration": it,
+                "residual": rel,
+                "active": int(np.sum(ev["pn"] > 0)),
+                "stick": int(np.sum(ev["st"] == STICK)),
+                "slip": int(np.sum(ev["st"] == SLIP)),
+                "changed": int(np.sum(ev["st"] != state["st"])) if "st" in state else -1,
+                "penetration_max_m": float(max(0.0, -ev["gn"].min())) if nr else 0.0,
+            }
             state = ev
             if at_target and rel < rtol and it > 1 or (at_target and rel < 0.01 * rtol):
                 conv_k = True
@@ -392,31 +453,52 @@ def solve_frictional(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, fr: Fri
             lin.append({"solver": "superlu-unsymmetric", "dofs": int(n), "solve_s": t2 - t1})
         total_it += it
         st_ = state["st"]
-        incs.append({"increment": k, "load_factor": fs, "iterations": it, "converged": conv_k,
-                     "stick": int(np.sum(st_ == STICK)), "slip": int(np.sum(st_ == SLIP)),
-                     "active": int(np.sum(state["pn"] > 0))})
+        incs.append(
+            {
+                "increment": k,
+                "load_factor": fs,
+                "iterations": it,
+                "converged": conv_k,
+                "stick": int(np.sum(st_ == STICK)),
+                "slip": int(np.sum(st_ == SLIP)),
+                "active": int(np.sum(state["pn"] > 0)),
+            }
+        )
         if not conv_k:
             converged = False
             break
-        gp = state["gp"]               # slip history advances only at converged increments
+        gp = state["gp"]  # slip history advances only at converged increments
         gt_old, gn_old = state["gt"], state["gn"]
     R = state["R"] if state else K @ u - f
     Q = np.array([m @ R for m in ctl.modes])
-    return FrictionResult(u=u, amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
-                          reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)},
-                          active=(state["pn"] > 0) if state else np.zeros(nr, bool), iterations=total_it,
-                          converged=converged, history=hist, timings={"assembly_s": t_asm, "solve_s": t_sol},
-                          linear_info=lin, columns=None, pressure=state.get("pn"), traction=state.get("t"),
-                          status=state.get("st"), slip=gp, increments=incs)
+    return FrictionResult(
+        u=u,
+        amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
+        reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)},
+        active=(state["pn"] > 0) if state else np.zeros(nr, bool),
+        iterations=total_it,
+        converged=converged,
+        history=hist,
+        timings={"assembly_s": t_asm, "solve_s": t_sol},
+        linear_info=lin,
+        columns=None,
+        pressure=state.get("pn"),
+        traction=state.get("t"),
+        status=state.get("st"),
+        slip=gp,
+        increments=incs,
+    )
 
 
 # --------------------------------------------------------------------------- results
+
 
 def pair_friction_summary(op: ContactOperator, fr: FrictionOperator, res: FrictionResult) -> list[dict[str, Any]]:
     """Per contact pair: tangential force (sum of w |t|, N), its resultant vector (N), the
     area fraction of the pressed points that stick, mu and eps_T."""
     out = []
-    tvec = res.traction[:, :1] * fr.t1 + res.traction[:, 1:] * fr.t2          # (nr, 3) Pa
+    assert res.traction is not None and res.pressure is not None and res.status is not None
+    tvec = res.traction[:, :1] * fr.t1 + res.traction[:, 1:] * fr.t2  # (nr, 3) Pa
     tmag = np.linalg.norm(res.traction, axis=1)
     for k, rows in enumerate(op.pairs):
         sel = op.row_pair == k
@@ -426,13 +508,17 @@ def pair_friction_summary(op: ContactOperator, fr: FrictionOperator, res: Fricti
         fn = float(np.sum(w * pn))
         ft = float(np.sum(w * tmag[sel]))
         ratio = tmag[sel][on] / (fr.mu[sel][on] * pn[on]) if np.any(on & (fr.mu[sel] > 0)) else np.zeros(0)
-        out.append({"mu": float(fr.mu[sel][0]) if sel.any() else None,
-                    "tangential_penalty_Pa_per_m": float(fr.eps_t[sel][0]) if sel.any() else None,
-                    "tangential_force_N": ft,
-                    "tangential_resultant_N": (w[:, None] * tvec[sel]).sum(axis=0).tolist(),
-                    "tangential_to_normal_ratio": ft / fn if fn > 0 else None,
-                    "stick_fraction": float(np.sum(w[on & (st == STICK)])) / a_on if a_on > 0 else None,
-                    "max_traction_to_coulomb_limit": float(ratio.max()) if ratio.size else None})
+        out.append(
+            {
+                "mu": float(fr.mu[sel][0]) if sel.any() else None,
+                "tangential_penalty_Pa_per_m": float(fr.eps_t[sel][0]) if sel.any() else None,
+                "tangential_force_N": ft,
+                "tangential_resultant_N": (w[:, None] * tvec[sel]).sum(axis=0).tolist(),
+                "tangential_to_normal_ratio": ft / fn if fn > 0 else None,
+                "stick_fraction": float(np.sum(w[on & (st == STICK)])) / a_on if a_on > 0 else None,
+                "max_traction_to_coulomb_limit": float(ratio.max()) if ratio.size else None,
+            }
+        )
     return out
 
 
@@ -440,7 +526,10 @@ def frictional_driver(fr: FrictionOperator, steps: int) -> Callable[..., Frictio
     """A drop-in for ``newton.solve_contact(K, f, op, ctl, solver, ...)`` that solves with friction
     (``solver`` and the warm-start arguments are ignored: friction is path dependent and uses
     SuperLU)."""
-    def drive(K, f, op, ctl, solver=None, *, max_iter: int = 30, rtol: float = 1e-6, progress=None,
-              **_ignored: Any) -> FrictionResult:
+
+    def drive(
+        K, f, op, ctl, solver=None, *, max_iter: int = 30, rtol: float = 1e-6, progress=None, **_ignored: Any
+    ) -> FrictionResult:
         return solve_frictional(K, f, op, fr, ctl, steps=steps, max_iter=max_iter, rtol=rtol, progress=progress)
+
     return drive

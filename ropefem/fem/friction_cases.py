@@ -7,6 +7,7 @@ bench/verify_friction.py).  All lengths in m, forces in N, stresses in Pa.
   pressed together by P and then sheared by Q < mu P (Cattaneo 1938; Mindlin 1949; Johnson,
   Contact Mechanics 1985, sec. 7.2), with the stick-zone half-width and the traction profile.
 """
+
 from __future__ import annotations
 
 import time
@@ -22,8 +23,9 @@ from .testing import _gmsh, _load, classify_boundary, hertz_boundaries
 __all__ = ["block_on_plane", "block_controls", "cylinders_mesh", "cattaneo_cylinders"]
 
 
-def block_on_plane(nu: float, *, edge_m: float = 1e-3, n: int = 4, E_Pa: float = 200e9,
-                   penalty_factor: float = 10.0) -> dict[str, Any]:
+def block_on_plane(
+    nu: float, *, edge_m: float = 1e-3, n: int = 4, E_Pa: float = 200e9, penalty_factor: float = 10.0
+) -> dict[str, Any]:
     """Cube [0, edge]^3 (P1, n^3 hexes split into tets) on the rigid plane z = 0."""
     from skfem import Basis, ElementTetP1, ElementVector, MeshTet
 
@@ -31,14 +33,24 @@ def block_on_plane(nu: float, *, edge_m: float = 1e-3, n: int = 4, E_Pa: float =
 
     x = np.linspace(0, edge_m, n + 1)
     m = MeshTet.init_tensor(x, x, x)
-    bd = classify_boundary(m, {"bot": lambda x, y, z: z < 1e-9 * edge_m, "top": lambda x, y, z: z > edge_m * (1 - 1e-9)})
+    bd = classify_boundary(
+        m, {"bot": lambda x, y, z: z < 1e-9 * edge_m, "top": lambda x, y, z: z > edge_m * (1 - 1e-9)}
+    )
     basis = Basis(m, ElementVector(ElementTetP1()))
     K = elasticity_matrix(basis, E_Pa, nu)
-    rows = build_rigid(m, basis, Surface("block", 0, bd["bot"], E_Pa, nu, None, "wire"),
-                       RigidPlane((0, 0, 0), (0, 0, 1)), search_m=0.1 * edge_m, penalty_factor=penalty_factor,
-                       order=1, curvature=False)
+    rows = build_rigid(
+        m,
+        basis,
+        Surface("block", 0, bd["bot"], E_Pa, nu, None, "wire"),
+        RigidPlane((0, 0, 0), (0, 0, 1)),
+        search_m=0.1 * edge_m,
+        penalty_factor=penalty_factor,
+        order=1,
+        curvature=False,
+    )
+    assert rows is not None  # the block touches the plane
     op = assemble_operator([rows], basis.N)
-    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)  # noqa: E731
+    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)
     mz, mx = np.zeros(basis.N), np.zeros(basis.N)
     mz[d(bd["top"], "u^3")] = -1.0
     mx[d(bd["top"], "u^1")] = 1.0
@@ -70,7 +82,8 @@ def cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, fine_radius_
     occ.synchronize()
     f = gmsh.model.mesh.field.add("MathEval")
     gmsh.model.mesh.field.setString(
-        f, "F", f"Min({R / 4:.9f}, {h_fine_m:.9f} + 0.25*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))")
+        f, "F", f"Min({R / 4:.9f}, {h_fine_m:.9f} + 0.25*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
+    )
     gmsh.model.mesh.field.setAsBackgroundMesh(f)
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e1 if x[0] == 3], name="bottom")
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e2 if x[0] == 3], name="top")
@@ -78,9 +91,18 @@ def cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, fine_radius_
     return _load(gmsh)
 
 
-def cattaneo_cylinders(mu: float, *, ratio: float = 0.5, R_m: float = 4e-3, b_m: float = 0.2e-3,
-                       elements_per_b: float = 8.0, thickness_m: float = 0.05e-3, E_Pa: float = 200e9,
-                       nu: float = 0.3, tangential_penalty_ratio: float = 1.0) -> dict[str, Any]:
+def cattaneo_cylinders(
+    mu: float,
+    *,
+    ratio: float = 0.5,
+    R_m: float = 4e-3,
+    b_m: float = 0.2e-3,
+    elements_per_b: float = 8.0,
+    thickness_m: float = 0.05e-3,
+    E_Pa: float = 200e9,
+    nu: float = 0.3,
+    tangential_penalty_ratio: float = 1.0,
+) -> dict[str, Any]:
     """Press two identical cylinders (P1, plane strain) with the Hertz load giving half-width
     ``b_m``, then shear them by Q = ratio mu P (top plate, force control).  Returns the
     solution and the measured b (second moment of the pressure), stick half-width c (half the
@@ -97,31 +119,62 @@ def cattaneo_cylinders(mu: float, *, ratio: float = 0.5, R_m: float = 4e-3, b_m:
     bd = hertz_boundaries(m, R, T, gap, symmetry_plane=False)
     basis = Basis(m, ElementVector(ElementTetP1()))
     K = elasticity_matrix(basis, E_Pa, nu)
-    rows = build_pair(m, basis, Surface("top", 1, bd["tcurv"], E_Pa, nu, R),
-                      Surface("bottom", 0, bd["bcurv"], E_Pa, nu, R), search_m=0.25 * b_m, penalty_factor=10.0,
-                      order=1)
+    rows = build_pair(
+        m,
+        basis,
+        Surface("top", 1, bd["tcurv"], E_Pa, nu, R),
+        Surface("bottom", 0, bd["bcurv"], E_Pa, nu, R),
+        search_m=0.25 * b_m,
+        penalty_factor=10.0,
+        order=1,
+    )
+    assert rows is not None  # the cylinders touch
     op = assemble_operator([rows], basis.N)
-    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)  # noqa: E731
+    d = lambda f, c=None: basis.get_dofs(f).all() if c is None else basis.get_dofs(f).all(c)
     ctl = Controls(fixed=np.concatenate([d(bd["bflat"]), d(bd["tflat"]), d(bd["ends"], "u^3")]))
     my, mx = np.zeros(basis.N), np.zeros(basis.N)
     my[d(bd["tflat"], "u^2")] = -1.0
     mx[d(bd["tflat"], "u^1")] = 1.0
-    Es = E_Pa / (2 * (1 - nu ** 2))
-    P = np.pi * Es * b_m ** 2 / (4 * (R / 2)) * T        # Hertz: b^2 = 4 P' R_eff / (pi E*), R_eff = R / 2
+    Es = E_Pa / (2 * (1 - nu**2))
+    P = np.pi * Es * b_m**2 / (4 * (R / 2)) * T  # Hertz: b^2 = 4 P' R_eff / (pi E*), R_eff = R / 2
     Q = ratio * mu * P
     ctl.add("press", my, "force", P)
     ctl.add("shear", mx, "force", Q)
     fr = build_friction(op, mu, tangential_penalty_factor=tangential_penalty_ratio)
-    res = solve_frictional(K, np.zeros(basis.N), op, fr, ctl, rtol=1e-8,
-                           path=[(1.0, {"press": P, "shear": 0.0}), (1.0, {"press": P, "shear": Q})])
+    res = solve_frictional(
+        K,
+        np.zeros(basis.N),
+        op,
+        fr,
+        ctl,
+        rtol=1e-8,
+        path=[(1.0, {"press": P, "shear": 0.0}), (1.0, {"press": P, "shear": Q})],
+    )
+    assert res.pressure is not None and res.traction is not None and res.status is not None
     p, w, x = res.pressure, op.w, rows.x[:, 0]
     on = p > 0
-    b_fe = float(np.sqrt(4 * np.sum(p * w * x ** 2) / np.sum(p * w)))
+    b_fe = float(np.sqrt(4 * np.sum(p * w * x**2) / np.sum(p * w)))
     tx = res.traction[:, 0] * fr.t1[:, 0] + res.traction[:, 1] * fr.t2[:, 0]
     xs = x[on & (res.status == STICK)]
     c_fe = float(0.5 * (xs.max() - xs.min())) if xs.size else 0.0
-    return dict(res=res, op=op, fr=fr, rows=rows, P=P, Q=Q, ratio=ratio, mu=mu, x=x, tx=tx, b_fe=b_fe, c_fe=c_fe,
-                c_ref=b_fe * float(np.sqrt(1 - ratio)),
-                stick_centre_m=float(0.5 * (xs.max() + xs.min())) if xs.size else None,
-                Q_fe=float(-np.sum(tx * w)), dofs=int(basis.N), h_fine_m=b_m / elements_per_b,
-                cpu_s=time.process_time() - c0, wall_s=time.perf_counter() - t0)
+    return dict(
+        res=res,
+        op=op,
+        fr=fr,
+        rows=rows,
+        P=P,
+        Q=Q,
+        ratio=ratio,
+        mu=mu,
+        x=x,
+        tx=tx,
+        b_fe=b_fe,
+        c_fe=c_fe,
+        c_ref=b_fe * float(np.sqrt(1 - ratio)),
+        stick_centre_m=float(0.5 * (xs.max() + xs.min())) if xs.size else None,
+        Q_fe=float(-np.sum(tx * w)),
+        dofs=int(basis.N),
+        h_fine_m=b_m / elements_per_b,
+        cpu_s=time.process_time() - c0,
+        wall_s=time.perf_counter() - t0,
+    )

@@ -18,12 +18,14 @@ set cycle, the union of the cycling sets is taken (monotone growth) - reported i
 A linear solver failure raises :class:`~ropefem.fem.solvers.SolverError`; a non-converged
 iteration returns ``converged = False`` (the driver refuses to report results then).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -59,16 +61,16 @@ class Controls:
 @dataclass
 class NewtonResult:
     u: np.ndarray
-    amplitudes: dict[str, float]     # q_k (m or rad)
-    reactions: dict[str, float]      # Q_k (N or N m)
+    amplitudes: dict[str, float]  # q_k (m or rad)
+    reactions: dict[str, float]  # Q_k (N or N m)
     active: np.ndarray
     iterations: int
     converged: bool
     history: list[dict[str, Any]]
     timings: dict[str, float]
     linear_info: list[dict[str, Any]]
-    columns: list[np.ndarray] | None = None   # superposition columns of the last step (warm start)
-    predictor_iterations: int = 0             # Newton steps of the P1 predictor (solve_contact_nested)
+    columns: list[np.ndarray | None] | None = None  # superposition columns of the last step (warm start)
+    predictor_iterations: int = 0  # Newton steps of the P1 predictor (solve_contact_nested)
 
 
 def _constrained(K: sp.spmatrix, ctl: Controls) -> tuple[sp.csr_matrix, int, np.ndarray, np.ndarray, float]:
@@ -102,8 +104,9 @@ def _zero_fixed(A: sp.csr_matrix, mask: np.ndarray) -> sp.csr_matrix:
     return A
 
 
-def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_pairs: int,
-                    first_contact_fraction: float | None = 0.5) -> tuple[np.ndarray, int]:
+def next_active_set(
+    g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_pairs: int, first_contact_fraction: float | None = 0.5
+) -> tuple[np.ndarray, int]:
     """The active set of the next Newton step from the gaps ``g`` (m) of the current iterate, and
     how many penetrating points it holds back.
 
@@ -131,7 +134,7 @@ def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_
         return new, 0
     touching = np.bincount(row_pair[touched], minlength=n_pairs) > 0
     fresh = new & ~touching[row_pair]
-    if not fresh.any():   # the usual case after the first steps: nothing to thin
+    if not fresh.any():  # the usual case after the first steps: nothing to thin
         return new, 0
     deepest = np.zeros(n_pairs)
     np.minimum.at(deepest, row_pair[fresh], g[fresh])
@@ -139,12 +142,26 @@ def next_active_set(g: np.ndarray, touched: np.ndarray, row_pair: np.ndarray, n_
     return new & ~hold, int(np.count_nonzero(hold))
 
 
-def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls, solver: Any, *,
-                  max_iter: int = 30, rtol: float = 1e-6, init_active_tol_m: float | None = None,
-                  init_active: np.ndarray | None = None, init_columns: list[np.ndarray] | None = None,
-                  progress: Callable[[dict], None] | None = None, loose_rtol: float | None = None,
-                  loose_changed: float = 0.0, stage: str | None = None, bordered: bool = True,
-                  penalty_path: Sequence[float] = (), first_contact_fraction: float | None = 0.5) -> NewtonResult:
+def solve_contact(
+    K: sp.spmatrix,
+    f: np.ndarray,
+    op: ContactOperator,
+    ctl: Controls,
+    solver: Any,
+    *,
+    max_iter: int = 30,
+    rtol: float = 1e-6,
+    init_active_tol_m: float | None = None,
+    init_active: np.ndarray | None = None,
+    init_columns: Sequence[np.ndarray | None] | None = None,
+    progress: Callable[[dict], None] | None = None,
+    loose_rtol: float | None = None,
+    loose_changed: float = 0.0,
+    stage: str | None = None,
+    bordered: bool = True,
+    penalty_path: Sequence[float] = (),
+    first_contact_fraction: float | None = 0.5,
+) -> NewtonResult:
     """Solve min 1/2 u.K u - f.u + 1/2 sum w eps max(-g, 0)^2 subject to the controls.
 
     ``init_active_tol_m``: initial active set = rows with g0 <= tol (points touching at the
@@ -194,7 +211,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     if init_active is not None and len(init_active) == len(active):
         active = np.asarray(init_active, dtype=bool).copy()
         penalty_path = ()
-    touched = active.copy()   # points active at any step so far (first-contact rule)
+    touched = active.copy()  # points active at any step so far (first-contact rule)
     hist: list[dict[str, Any]] = []
     seen: dict[bytes, int] = {}
     lin_info: list[dict[str, Any]] = []
@@ -204,9 +221,12 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     fc = [j for j, kd in enumerate(ctl.kind) if kd == "force"]
     border = bool(bordered and fc and hasattr(solver, "solve_bordered"))
     xs_prev: list[np.ndarray | None] = [None] * (1 if border else 1 + len(fc))
-    if init_columns is not None and len(init_columns) == len(xs_prev) and all(
-            c is not None and c.shape == (n,) for c in init_columns):
-        xs_prev = [c.copy() for c in init_columns]
+    if (
+        init_columns is not None
+        and len(init_columns) == len(xs_prev)
+        and all(c is not None and c.shape == (n,) for c in init_columns)
+    ):
+        xs_prev = [c.copy() for c in init_columns if c is not None]
     q_prev = None
     if border and xs_prev[0] is not None:  # amplitudes of the warm-start field (least squares on the supports)
         Mm = np.stack([np.asarray(m)[fixed] for m in ctl.modes], axis=1)
@@ -275,7 +295,9 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                     if eta != tight and info.get("iterations", 1) == 0:  # already loose-accurate: go tight now
                         eta = solver.rtol = tight
                         y, qf, info = solver.solve_bordered(KD, C, S, rhs[0], bq, x0=y, q0=qf)
-                    info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
+                    info = {k: v for k, v in info.items() if k != "residuals"} | {
+                        "final_residual": info["residuals"][-1]
+                    }
                     lin_info.append(info)
                     cg_its.append(int(info.get("iterations", 1)))
                     q[fc] = qf
@@ -291,7 +313,9 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                             continue
                         x0 = None if xs_prev[j] is None else xs_prev[j] - lifts[j]
                         y, info = solver.solve(KD, b, x0=x0)
-                        info = {k: v for k, v in info.items() if k != "residuals"} | {"final_residual": info["residuals"][-1]}
+                        info = {k: v for k, v in info.items() if k != "residuals"} | {
+                            "final_residual": info["residuals"][-1]
+                        }
                         lin_info.append(info)
                         cg_its.append(int(info.get("iterations", 1)))
                         xs.append(y + lifts[j])
@@ -325,8 +349,13 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
                 if not (changed == 0 and eta is not None and eta != tight):
                     break
                 eta = solver.rtol = tight
-            rec = {"iteration": it, "active": int(new.sum()), "changed": changed, "residual": rel,
-                   "penetration_max_m": float(max(0.0, -g.min())) if g.size else 0.0}
+            rec: dict[str, Any] = {
+                "iteration": it,
+                "active": int(new.sum()),
+                "changed": changed,
+                "residual": rel,
+                "penetration_max_m": float(max(0.0, -g.min())) if g.size else 0.0,
+            }
             if eta is not None:
                 rec["linear_rtol"] = eta
             if soft:
@@ -341,7 +370,7 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
             if progress is not None:
                 progress(rec)
             touched |= new
-            if soft:   # no convergence, stagnation or cycle test on a softened penalty
+            if soft:  # no convergence, stagnation or cycle test on a softened penalty
                 active = new
                 continue
             if changed == 0 and rel < rtol:
@@ -364,17 +393,26 @@ def solve_contact(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Contr
     finally:
         if tight is not None:
             solver.rtol = tight
-    return NewtonResult(u=u, amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
-                        reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)}, active=active,
-                        iterations=it, converged=converged, history=hist,
-                        timings={"assembly_s": t_asm, "solve_s": t_sol}, linear_info=lin_info,
-                        columns=xs_prev)
+    return NewtonResult(
+        u=u,
+        amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
+        reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)},
+        active=active,
+        iterations=it,
+        converged=converged,
+        history=hist,
+        timings={"assembly_s": t_asm, "solve_s": t_sol},
+        linear_info=lin_info,
+        columns=xs_prev,
+    )
 
 
 # --------------------------------------------------------------------------- nested (P1 -> P2)
 
-def restrict_problem(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls,
-                     P: sp.spmatrix) -> tuple[sp.csr_matrix, np.ndarray, ContactOperator, Controls]:
+
+def restrict_problem(
+    K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls, P: sp.spmatrix
+) -> tuple[sp.csr_matrix, np.ndarray, ContactOperator, Controls]:
     """The same contact problem on the P1 subspace u = P u1 of a P2 field.
 
     ``P`` (N_P2 x N_P1): canonical P1 -> P2 interpolation with the P1 DOFs equal to the first
@@ -391,15 +429,31 @@ def restrict_problem(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Co
     K1 = (PT @ sp.csr_matrix(K) @ P).tocsr()
     op1 = dataclasses.replace(op, B=(op.B @ P).tocsr(), BT=None) if op.nrows else op
     fixed = np.asarray(ctl.fixed, dtype=np.int64)
-    ctl1 = Controls(fixed=fixed[fixed < n1], modes=[np.asarray(m)[:n1].copy() for m in ctl.modes],
-                    names=list(ctl.names), kind=list(ctl.kind), value=list(ctl.value))
+    ctl1 = Controls(
+        fixed=fixed[fixed < n1],
+        modes=[np.asarray(m)[:n1].copy() for m in ctl.modes],
+        names=list(ctl.names),
+        kind=list(ctl.kind),
+        value=list(ctl.value),
+    )
     return K1, PT @ f, op1, ctl1
 
 
-def solve_contact_nested(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl: Controls, solver: Any,
-                         P: sp.spmatrix, coarse_solver: Any, *, init_active: np.ndarray | None = None,
-                         init_columns: list[np.ndarray] | None = None, max_iter: int = 30,
-                         progress: Callable[[dict], None] | None = None, **kw: Any) -> NewtonResult:
+def solve_contact_nested(
+    K: sp.spmatrix,
+    f: np.ndarray,
+    op: ContactOperator,
+    ctl: Controls,
+    solver: Any,
+    P: sp.spmatrix,
+    coarse_solver: Any,
+    *,
+    init_active: np.ndarray | None = None,
+    init_columns: list[np.ndarray] | None = None,
+    max_iter: int = 30,
+    progress: Callable[[dict], None] | None = None,
+    **kw: Any,
+) -> NewtonResult:
     """P2 contact solve started from the converged P1 solve on the same mesh (nested iteration).
 
     Most Newton steps of the P2 problem only move the active set from the touching points to
@@ -415,15 +469,39 @@ def solve_contact_nested(K: sp.spmatrix, f: np.ndarray, op: ContactOperator, ctl
     n1 = P.shape[1]
     K1, f1, op1, ctl1 = restrict_problem(K, f, op, ctl, P)
     cols1 = None if init_columns is None else [None if c is None else np.asarray(c)[:n1] for c in init_columns]
-    r1 = solve_contact(K1, f1, op1, ctl1, coarse_solver, init_active=init_active, init_columns=cols1,
-                       max_iter=max_iter, progress=progress, stage="P1", **kw)
+    r1 = solve_contact(
+        K1,
+        f1,
+        op1,
+        ctl1,
+        coarse_solver,
+        init_active=init_active,
+        init_columns=cols1,
+        max_iter=max_iter,
+        progress=progress,
+        stage="P1",
+        **kw,
+    )
     cols2 = [P @ c for c in r1.columns] if r1.columns and all(c is not None for c in r1.columns) else None
-    r2 = solve_contact(K, f, op, ctl, solver, init_active=r1.active, init_columns=cols2, max_iter=max_iter,
-                       progress=progress, stage="P2", **kw)
+    r2 = solve_contact(
+        K,
+        f,
+        op,
+        ctl,
+        solver,
+        init_active=r1.active,
+        init_columns=cols2,
+        max_iter=max_iter,
+        progress=progress,
+        stage="P2",
+        **kw,
+    )
     r2.predictor_iterations = r1.iterations
     r2.history = r1.history + r2.history
     r2.linear_info = [dict(i, stage="P1") for i in r1.linear_info] + [dict(i, stage="P2") for i in r2.linear_info]
-    r2.timings = {"assembly_s": r1.timings["assembly_s"] + r2.timings["assembly_s"],
-                  "solve_s": r1.timings["solve_s"] + r2.timings["solve_s"],
-                  "predictor_s": r1.timings["assembly_s"] + r1.timings["solve_s"]}
+    r2.timings = {
+        "assembly_s": r1.timings["assembly_s"] + r2.timings["assembly_s"],
+        "solve_s": r1.timings["solve_s"] + r2.timings["solve_s"],
+        "predictor_s": r1.timings["assembly_s"] + r1.timings["solve_s"],
+    }
     return r2

@@ -9,18 +9,33 @@ Arrays of quadrature-point values have shape ``(nelems, nq, ...)`` in ``basis.ti
 points of ``quadrature(basis, intorder)`` (default order 2: exact for the mass-weighted integrals
 of the linear P2 stress used below).
 """
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _tind, lame, scalar_dofs
 
-__all__ = ["Quadrature", "quadrature", "displacement_gradient", "stresses", "von_mises", "principal",
-           "NodalField", "nodal_projection_per_body", "axial_force", "section_force", "vertex_stresses",
-           "max_location", "wire_results", "vertex_displacement"]
+__all__ = [
+    "Quadrature",
+    "quadrature",
+    "displacement_gradient",
+    "stresses",
+    "von_mises",
+    "principal",
+    "NodalField",
+    "nodal_projection_per_body",
+    "axial_force",
+    "section_force",
+    "vertex_stresses",
+    "max_location",
+    "wire_results",
+    "vertex_displacement",
+]
 
 _CHUNK = 20000
 
@@ -134,8 +149,7 @@ def body_nodes(mesh, tind: np.ndarray, body_elem: np.ndarray) -> tuple[np.ndarra
     return inv.reshape(4, -1).T, uk % nv, uk // nv
 
 
-def nodal_projection_per_body(basis, values: np.ndarray, body_elem: np.ndarray,
-                              intorder: int = 2) -> NodalField:
+def nodal_projection_per_body(basis, values: np.ndarray, body_elem: np.ndarray, intorder: int = 2) -> NodalField:
     """Lumped L2 projection of quadrature-point values onto P1 vertex fields, body by body.
 
     values: (ne, nq, ...) at ``quadrature(basis, intorder)``; body_elem: (ne,) body id per
@@ -160,14 +174,23 @@ def nodal_projection_per_body(basis, values: np.ndarray, body_elem: np.ndarray,
     return NodalField(basis.mesh.p[:, vert].T, cells, vert, body, out.reshape((nn,) + tail))
 
 
-def _station(x: np.ndarray, axis: Sequence[float], origin: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def _station(
+    x: np.ndarray, axis: Sequence[float] | np.ndarray, origin: Sequence[float] | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     n = np.asarray(axis, dtype=float)
     n = n / np.linalg.norm(n)
     return (x - np.asarray(origin, dtype=float)) @ n, n
 
 
-def axial_force(q: Quadrature, sigma: np.ndarray, axis: Sequence[float], origin: Sequence[float],
-                station_m: float, half_width_m: float, elements: np.ndarray | None = None) -> float:
+def axial_force(
+    q: Quadrature,
+    sigma: np.ndarray,
+    axis: Sequence[float] | np.ndarray,
+    origin: Sequence[float] | np.ndarray,
+    station_m: float,
+    half_width_m: float,
+    elements: np.ndarray | None = None,
+) -> float:
     """Section force (N) along ``axis`` through the plane s = station_m normal to ``axis``.
 
     F(s) = int_A(s) n.sigma.n dA. Evaluated as the window average
@@ -198,8 +221,14 @@ def vertex_stresses(basis, u: np.ndarray, E_elem: Any, nu_elem: Any) -> np.ndarr
     return 2.0 * mu[:, None, None, None] * eps + (lam[:, None] * tr)[..., None, None] * np.eye(3)
 
 
-def section_force(basis, sigma_v: np.ndarray, axis: Sequence[float], origin: Sequence[float],
-                  station_m: float, elements: np.ndarray | None = None) -> tuple[float, float]:
+def section_force(
+    basis,
+    sigma_v: np.ndarray,
+    axis: Sequence[float],
+    origin: Sequence[float],
+    station_m: float,
+    elements: np.ndarray | None = None,
+) -> tuple[float, float]:
     """Exact section force (N) and cut area (m^2) of the plane s = station_m normal to ``axis``.
 
     F = int_{plane cut} n.sigma.n dA over the elements (mask or indices) cut by the plane, with
@@ -233,8 +262,7 @@ def section_force(basis, sigma_v: np.ndarray, axis: Sequence[float], origin: Seq
 
     def edge(i, j, rows):
         w = dv[rows, i] / (dv[rows, i] - dv[rows, j])
-        return (X[rows, i] + w[:, None] * (X[rows, j] - X[rows, i]),
-                snn[rows, i] + w * (snn[rows, j] - snn[rows, i]))
+        return (X[rows, i] + w[:, None] * (X[rows, j] - X[rows, i]), snn[rows, i] + w * (snn[rows, j] - snn[rows, i]))
 
     def tri(p0, p1, p2):
         (a, fa), (b, fb), (c, fc) = p0, p1, p2
@@ -265,11 +293,23 @@ def max_location(values: np.ndarray, x: np.ndarray, keep: np.ndarray | None = No
     return float(v[e, k]), x[e, k].copy()
 
 
-def wire_results(basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_elem: Any,
-                 axis: Sequence[float], origin: Sequence[float], *, station_m: float | None = None,
-                 half_width_m: float | None = None, end_band_m: float = 0.0,
-                 bodies: Sequence[int] | None = None, sigma: np.ndarray | None = None,
-                 intorder: int = 2, method: str = "section") -> list[dict]:
+def wire_results(
+    basis,
+    u: np.ndarray,
+    body_elem: np.ndarray,
+    E_elem: Any,
+    nu_elem: Any,
+    axis: Sequence[float],
+    origin: Sequence[float],
+    *,
+    station_m: float | None = None,
+    half_width_m: float | None = None,
+    end_band_m: float = 0.0,
+    bodies: Sequence[int] | None = None,
+    sigma: np.ndarray | None = None,
+    intorder: int = 2,
+    method: str = "section",
+) -> list[dict]:
     """Per body: axial section force, max von Mises and max principal stress with locations.
 
     axis/origin: strand axis (unit vector) and a point on it (e.g. the centre of end0); s is the
@@ -301,14 +341,24 @@ def wire_results(basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_el
         st = 0.5 * (lo + hi) if station_m is None else float(station_m)
         hw = 0.1 * (hi - lo) if half_width_m is None else float(half_width_m)
         if method == "section":
+            assert sig_v is not None  # method == 'section'
             F, _ = section_force(basis, sig_v, axis, origin, st, emask)
         else:
             F = axial_force(q, sig, axis, origin, st, hw, emask)
         keep = emask[:, None] & (s >= lo + end_band_m) & (s <= hi - end_band_m)
         vmax, vloc = max_location(vm, q.x, keep)
         pmax, ploc = max_location(p1, q.x, keep)
-        out.append({"id": int(b), "axial_force_N": F, "max_von_mises_Pa": vmax,
-                    "max_von_mises_location_m": vloc.tolist(), "location_m": vloc.tolist(),
-                    "max_principal_Pa": pmax, "max_principal_location_m": ploc.tolist(),
-                    "station_m": st, "window_half_width_m": hw})
+        out.append(
+            {
+                "id": int(b),
+                "axial_force_N": F,
+                "max_von_mises_Pa": vmax,
+                "max_von_mises_location_m": vloc.tolist(),
+                "location_m": vloc.tolist(),
+                "max_principal_Pa": pmax,
+                "max_principal_location_m": ploc.tolist(),
+                "station_m": st,
+                "window_half_width_m": hw,
+            }
+        )
     return out

@@ -9,16 +9,18 @@ the geometry (``contact.find_pairs``) and their Gauss-point-to-surface gap opera
 and end plate (``bcs``); active-set Newton (``newton``); post-processing (``post``) with the
 Hertz estimate from the FE line load (``ropefem.reference.hertz``) and validity flags.
 """
+
 from __future__ import annotations
 
 import json
 import math
 import re
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -36,8 +38,10 @@ class NewtonError(RuntimeError):
 
     def __init__(self, message: str, history: list[dict]):
         self.history = history
-        tail = "; ".join(f"it {h['iteration']}: active {h['active']} changed {h['changed']} res {h['residual']:.2e}"
-                         for h in history[-4:])
+        tail = "; ".join(
+            f"it {h['iteration']}: active {h['active']} changed {h['changed']} res {h['residual']:.2e}"
+            for h in history[-4:]
+        )
         super().__init__(f"{message} | {tail}")
 
 
@@ -57,8 +61,12 @@ def body_layout(mesh) -> tuple[np.ndarray, list[dict[str, Any]]]:
         b["id"] = k
         body[mesh.subdomains[b["name"]]] = k
     if np.any(body < 0):
-        raise CaseError("mesh", f"{int(np.sum(body < 0))} elements", "every element in a wire_* or sheave group",
-                        "elements outside the bodies")
+        raise CaseError(
+            "mesh",
+            f"{int(np.sum(body < 0))} elements",
+            "every element in a wire_* or sheave group",
+            "elements outside the bodies",
+        )
     return body, bodies
 
 
@@ -125,17 +133,26 @@ class FieldSolution:
     contact: Any = field(repr=False, default=None)
     sigma: np.ndarray | None = field(repr=False, default=None)
 
-    def write(self, out_dir: str | Path) -> None:
+    def write(self, out_dir: str | Path, vtu: bool = True) -> None:
         """solution.vtu (volume), contact.vtu (slave contact facets: pressure, gap),
         results.json (deterministic), timings.json."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        if self.basis is not None:
+        if vtu and self.basis is not None:
             from .vtu import solution_vtu, write_vtu
 
-            solution_vtu(out / "solution.vtu", self.basis, self.u, self.body_elem, self.E_elem, self.nu_elem,
-                         cell_data={"wire_id": self.body_elem.astype(np.int32),
-                                    "layer_id": self.layer_elem.astype(np.int32)}, sigma=self.sigma)
+            assert self.u is not None and self.body_elem is not None and self.layer_elem is not None
+
+            solution_vtu(
+                out / "solution.vtu",
+                self.basis,
+                self.u,
+                self.body_elem,
+                self.E_elem,
+                self.nu_elem,
+                cell_data={"wire_id": self.body_elem.astype(np.int32), "layer_id": self.layer_elem.astype(np.int32)},
+                sigma=self.sigma,
+            )
             op = self.contact
             if op is not None and op.nrows:
                 mesh = self.basis.mesh
@@ -149,14 +166,19 @@ class FieldSolution:
                 pair = np.bincount(inv, weights=op.row_pair.astype(float)) / np.bincount(inv)
                 verts = mesh.facets[:, uf]
                 uv, vinv = np.unique(verts.ravel(), return_inverse=True)
-                write_vtu(out / "contact.vtu", mesh.p[:, uv].T, vinv.reshape(3, -1).T,
-                          cell_data={"contact_pressure": pf, "gap": gf, "pair": np.rint(pair).astype(np.int32)},
-                          cell_type="triangle")
+                write_vtu(
+                    out / "contact.vtu",
+                    mesh.p[:, uv].T,
+                    vinv.reshape(3, -1).T,
+                    cell_data={"contact_pressure": pf, "gap": gf, "pair": np.rint(pair).astype(np.int32)},
+                    cell_type="triangle",
+                )
         write_json(out / "results.json", self.results)
         write_json(out / "timings.json", self.timings)
 
 
 # --------------------------------------------------------------------------- helpers
+
 
 def _material(case: dict, bodies: list[dict], body_elem: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mat = case["material"]
@@ -212,7 +234,7 @@ def _strand_length(info: dict) -> float:
     return float(np.linalg.norm(p1 - p0))
 
 
-def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfaces: list, h_bin: float) -> tuple[list, list]:
+def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, h_bin: float) -> tuple[list, list]:
     from ropefem.reference.hertz import line_contact
 
     p = op.pressure(u)
@@ -222,13 +244,24 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         pk, wk, xk = p[sel], op.w[sel], rows.x
         force = float(np.sum(pk * wk))
         s_slave, s_master = rows.surfaces
-        rec: dict[str, Any] = {"pair": [int(rows.pair[0]), int(rows.pair[1])], "names": list(rows.names),
-                               "contact_force_N": force, "penalty_Pa_per_m": rows.penalty_Pa_per_m,
-                               "candidate_points": int(sel.sum()), "active_points": int(np.sum(pk > 0)),
-                               "max_initial_overlap_adjusted_m": rows.max_adjusted_overlap_m}
+        rec: dict[str, Any] = {
+            "pair": [int(rows.pair[0]), int(rows.pair[1])],
+            "names": list(rows.names),
+            "contact_force_N": force,
+            "penalty_Pa_per_m": rows.penalty_Pa_per_m,
+            "candidate_points": int(sel.sum()),
+            "active_points": int(np.sum(pk > 0)),
+            "max_initial_overlap_adjusted_m": rows.max_adjusted_overlap_m,
+        }
         if force <= 0:
-            rec.update(line_load_N_per_m=0.0, line_load_max_N_per_m=0.0, peak_pressure_Pa=0.0,
-                       hertz_peak_pressure_Pa=0.0, hertz_half_width_m=0.0, hertz_max_von_mises_Pa=0.0)
+            rec.update(
+                line_load_N_per_m=0.0,
+                line_load_max_N_per_m=0.0,
+                peak_pressure_Pa=0.0,
+                hertz_peak_pressure_Pa=0.0,
+                hertz_half_width_m=0.0,
+                hertz_max_von_mises_Pa=0.0,
+            )
             out.append(rec)
             continue
         # facet-averaged pressure (the raw Gauss-point peak is noisy)
@@ -237,16 +270,15 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         # line load: force per length of the contact line in bins along the strand, away from the ends
         s = _strand_coordinate(xk, info)
         mid = (_end_distance(xk, info) >= band_m) & (pk > 0)
-        q_mean = q_max = None          # None: contact too short to define a line load (a point-like patch)
+        q_mean = q_max = None  # None: contact too short to define a line load (a point-like patch)
         if mid.any():
             nb = max(1, int(math.ceil((s[mid].max() - s[mid].min()) / h_bin)))
             edges = np.linspace(s[mid].min(), s[mid].max() + 1e-12, nb + 1)
             ib = np.clip(np.searchsorted(edges, s[mid], side="right") - 1, 0, nb - 1)
             Fb = np.bincount(ib, weights=(pk * wk)[mid], minlength=nb)
-            cnt = np.bincount(ib, weights=(pk * wk)[mid], minlength=nb)
             cen = np.stack([np.bincount(ib, weights=(pk * wk)[mid] * xk[mid, c], minlength=nb) for c in range(3)], 1)
-            ok = cnt > 0
-            cen[ok] /= cnt[ok, None]
+            ok = Fb > 0
+            cen[ok] = cen[ok] / Fb[ok, None]
             c_ok = cen[ok]
             if c_ok.shape[0] >= 2:
                 seg = np.linalg.norm(np.diff(c_ok, axis=0), axis=1)
@@ -261,7 +293,7 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
         R2 = s_master.radius_m if s_master is not None else None
         wi = {w_["name"]: w_ for w_ in info.get("wires", [])}
         a_, b_ = wi.get(rows.names[0], {}), wi.get(rows.names[1], {})
-        crossing = (a_.get("direction") and b_.get("direction") and a_["direction"] != b_["direction"])
+        crossing = a_.get("direction") and b_.get("direction") and a_["direction"] != b_["direction"]
         rec["contact_type"] = "crossing" if crossing else "line"
         if crossing and R1 and R2:
             # cross-laid wires touch in separate patches: Hertz point contact of crossed cylinders
@@ -275,34 +307,62 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
             on = pk > 0
             xa, fa = xk[on], (pk * wk)[on]
             pp = cKDTree(xa).query_pairs(h_bin, output_type="ndarray")
-            g = coo_matrix((np.ones(len(pp)), (pp[:, 0], pp[:, 1])), shape=(xa.shape[0],) * 2) if len(pp) else \
-                coo_matrix((xa.shape[0],) * 2)
+            g = (
+                coo_matrix((np.ones(len(pp)), (pp[:, 0], pp[:, 1])), shape=(xa.shape[0],) * 2)
+                if len(pp)
+                else coo_matrix((xa.shape[0],) * 2)
+            )
             ncomp, lab = connected_components(g, directed=False)
             Fp = np.bincount(lab, weights=fa, minlength=ncomp)
             theta = float(a_.get("lay_angle_rad", 0.0) + b_.get("lay_angle_rad", 0.0))
-            rec.update(line_load_N_per_m=None, line_load_max_N_per_m=None, patches=int(ncomp),
-                       max_patch_force_N=float(Fp.max()), crossing_angle_rad=theta)
+            rec.update(
+                line_load_N_per_m=None,
+                line_load_max_N_per_m=None,
+                patches=int(ncomp),
+                max_patch_force_N=float(Fp.max()),
+                crossing_angle_rad=theta,
+            )
             if theta > 1e-3:
-                pc = crossed_cylinders(float(Fp.max()), R1, R2, theta, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
-                rec.update(hertz_peak_pressure_Pa=pc.peak_pressure_Pa, hertz_semi_axes_m=list(pc.semi_axes_m),
-                           hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
+                pc = crossed_cylinders(
+                    float(Fp.max()), R1, R2, theta, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu
+                )
+                rec.update(
+                    hertz_peak_pressure_Pa=pc.peak_pressure_Pa,
+                    hertz_semi_axes_m=list(pc.semi_axes_m),
+                    hertz_half_width_m=None,
+                    hertz_max_von_mises_Pa=None,
+                )
                 # first yield of an elliptical Hertz contact at p0 ~ 1.60 Y for nu = 0.3
                 # (Johnson 1985, ch. 6, axisymmetric case; elliptical contacts are close to it)
                 if pc.peak_pressure_Pa > 1.60 * mat["yield_strength_Pa"]:
-                    flags.append(_plasticity_flag(rows.names, "hertz_peak_pressure_Pa",
-                                                  "crossing-wire Hertz pressure beyond first yield (p0 > 1.60 Y)",
-                                                  mat["yield_strength_Pa"]))
+                    flags.append(
+                        _plasticity_flag(
+                            rows.names,
+                            "hertz_peak_pressure_Pa",
+                            "crossing-wire Hertz pressure beyond first yield (p0 > 1.60 Y)",
+                            mat["yield_strength_Pa"],
+                        )
+                    )
                     rec["hertz_peak_pressure_Pa"] = None
             else:
                 rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
         elif q_mean and R1 and R2:
             hz = line_contact(q_mean, R1, R2, s_slave.E_Pa, s_slave.nu, s_master.E_Pa, s_master.nu)
-            rec.update(hertz_peak_pressure_Pa=hz.peak_pressure_Pa, hertz_half_width_m=hz.half_width_m,
-                       hertz_max_von_mises_Pa=hz.max_von_mises_Pa, hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m)
+            rec.update(
+                hertz_peak_pressure_Pa=hz.peak_pressure_Pa,
+                hertz_half_width_m=hz.half_width_m,
+                hertz_max_von_mises_Pa=hz.max_von_mises_Pa,
+                hertz_max_von_mises_depth_m=hz.depth_max_von_mises_m,
+            )
             if hz.max_von_mises_Pa > mat["yield_strength_Pa"]:
-                flags.append(_plasticity_flag(rows.names, "hertz_max_von_mises_Pa",
-                                              "Hertz subsurface von Mises above the yield strength",
-                                              mat["yield_strength_Pa"]))
+                flags.append(
+                    _plasticity_flag(
+                        rows.names,
+                        "hertz_max_von_mises_Pa",
+                        "Hertz subsurface von Mises above the yield strength",
+                        mat["yield_strength_Pa"],
+                    )
+                )
                 rec["hertz_max_von_mises_Pa"] = None
         else:
             rec.update(hertz_peak_pressure_Pa=None, hertz_half_width_m=None, hertz_max_von_mises_Pa=None)
@@ -312,14 +372,24 @@ def _pair_results(op, u: np.ndarray, info: dict, band_m: float, mat: dict, surfa
 
 def _plasticity_flag(names: Sequence[str], quantity: str, what: str, yield_Pa: float) -> dict[str, Any]:
     """A flag for a contact result withheld because linear elasticity does not hold there."""
-    return {"where": f"contact {names[0]}/{names[1]}", "quantity": quantity,
-            "reason": f"{what}: local plasticity, linear elasticity not valid there", "yield_strength_Pa": yield_Pa}
+    return {
+        "where": f"contact {names[0]}/{names[1]}",
+        "quantity": quantity,
+        "reason": f"{what}: local plasticity, linear elasticity not valid there",
+        "yield_strength_Pa": yield_Pa,
+    }
 
 
 # --------------------------------------------------------------------------- driver
 
-def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = None, progress: bool = True,
-               warm: dict[str, Any] | None = None) -> FieldSolution:
+
+def solve_case(
+    case: dict[str, Any],
+    mesh: Any,
+    axial_force_N: float | None = None,
+    progress: bool = True,
+    warm: dict[str, Any] | None = None,
+) -> FieldSolution:
     """Solve a validated strand case on its ``geometry.StrandMesh`` (see docs/architecture.md).
 
     ``axial_force_N`` overrides ``case['load']['axial_force_N']``.  Raises ``NewtonError`` when the
@@ -340,8 +410,11 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     info = mesh.info
     # the load-independent part (mesh, K, contact operator, solver) is shared by the levels of a
     # sweep: 19 s of setup, assembly and contact search per level on the 1.1 M-DOF 1x36
-    pkey = (str(getattr(mesh, "msh_path", "")), json.dumps({k: case[k] for k in ("contact", "solver", "material")},
-                                                           sort_keys=True, default=str), bool(ld["gravity"]))
+    pkey = (
+        str(getattr(mesh, "msh_path", "")),
+        json.dumps({k: case[k] for k in ("contact", "solver", "material")}, sort_keys=True, default=str),
+        bool(ld["gravity"]),
+    )
     cached = warm.get("prepared") if warm is not None else None
     if cached is not None and cached[0] == pkey:
         pp = cached[1]
@@ -368,16 +441,29 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     # the load magnitude of this solve: a warm start's field is scaled by the ratio (linear
     # predictor; measured on the 81 k-DOF 1x36 going 50 -> 33 kN: 6 Newton steps either way, CG
     # work -28 %)
-    load = axial_force_N if axial_force_N is not None else (ld["axial_force_N"] if ld["axial_force_N"] is not None
-                                                              else ld["axial_displacement_m"])
+    load = (
+        axial_force_N
+        if axial_force_N is not None
+        else (ld["axial_force_N"] if ld["axial_force_N"] is not None else ld["axial_displacement_m"])
+    )
     cols = None
     if start:
         ratio = float(load) / start[2] if load and start[2] else 1.0
         cols = [None if c is None else c * ratio for c in start[1]] if start[1] else None
     try:
-        res = solve_contact(K, f, op, ctl, solver, max_iter=sv["max_newton_iterations"],
-                            rtol=sv.get("newton_rtol", 1e-6), init_active=start[0] if start else None,
-                            init_columns=cols, progress=prog, **newton_kw)
+        res = solve_contact(
+            K,
+            f,
+            op,
+            ctl,
+            solver,
+            max_iter=sv["max_newton_iterations"],
+            rtol=sv.get("newton_rtol", 1e-6),
+            init_active=start[0] if start else None,
+            init_columns=cols,
+            progress=prog,
+            **newton_kw,
+        )
     finally:
         prog.close()
     if warm is not None and res.converged:
@@ -387,8 +473,10 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     T["linear_solves"] = len(res.linear_info)
     T["cg_iterations"] = int(sum(int(i.get("iterations", 0)) for i in res.linear_info))
     T["linear_setup_s"] = float(sum(float(i.get("setup_s", 0.0)) for i in res.linear_info))
-    say(f"solve: {getattr(solver, 'name', sv['linear_solver'])}, {res.iterations} Newton steps, "
-        f"{T['linear_solves']} linear solves, {T['cg_iterations']} CG iterations")
+    say(
+        f"solve: {getattr(solver, 'name', sv['linear_solver'])}, {res.iterations} Newton steps, "
+        f"{T['linear_solves']} linear solves, {T['cg_iterations']} CG iterations"
+    )
     if not res.converged:
         raise NewtonError(f"contact Newton did not converge in {res.iterations} iterations", res.history)
     u = res.u
@@ -442,22 +530,41 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         p_vals = np.where(keep, s1, -np.inf)
         ip = int(np.argmax(p_vals))
         ep, kp = np.unravel_index(ip, p_vals.shape)
-        rec = {"id": b["id"], "name": b["name"], "layer": b["layer"], "axial_force_N": F,
-               "max_von_mises_Pa": vmax, "location_m": loc.tolist(),
-               "max_principal_Pa": float(s1[ep, kp]), "max_principal_location_m": q.x[ep, kp].tolist()}
+        rec = {
+            "id": b["id"],
+            "name": b["name"],
+            "layer": b["layer"],
+            "axial_force_N": F,
+            "max_von_mises_Pa": vmax,
+            "location_m": loc.tolist(),
+            "max_principal_Pa": float(s1[ep, kp]),
+            "max_principal_location_m": q.x[ep, kp].tolist(),
+        }
         if vmax > ys:
-            flags.append({"where": b["name"], "quantity": "max_von_mises_Pa, max_principal_Pa",
-                          "reason": "von Mises above the yield strength: linear elasticity not valid",
-                          "yield_strength_Pa": ys, "location_m": loc.tolist()})
+            flags.append(
+                {
+                    "where": b["name"],
+                    "quantity": "max_von_mises_Pa, max_principal_Pa",
+                    "reason": "von Mises above the yield strength: linear elasticity not valid",
+                    "yield_strength_Pa": ys,
+                    "location_m": loc.tolist(),
+                }
+            )
             rec["max_von_mises_Pa"] = None
             rec["max_principal_Pa"] = None
         elif allmax > ys:
-            flags.append({"where": f"{b['name']} end zone (within {band:.3g} m of an end)", "quantity": "max_von_mises_Pa",
-                          "reason": "von Mises above the yield strength at the clamped/loaded end (boundary-condition "
-                                    "artefact); linear elasticity not valid there", "yield_strength_Pa": ys})
+            flags.append(
+                {
+                    "where": f"{b['name']} end zone (within {band:.3g} m of an end)",
+                    "quantity": "max_von_mises_Pa",
+                    "reason": "von Mises above the yield strength at the clamped/loaded end (boundary-condition "
+                    "artefact); linear elasticity not valid there",
+                    "yield_strength_Pa": ys,
+                }
+            )
         wires.append(rec)
     layer_of = np.array([b["layer"] for b in bodies])
-    pair_res, pflags = _pair_results(op, u, info, band, mat, [r.surfaces for r in op.pairs], 2 * h)
+    pair_res, pflags = _pair_results(op, u, info, band, mat, 2 * h)
     if fric is not None:
         from .friction import pair_friction_summary
 
@@ -470,9 +577,13 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     total_contact = float(np.sum(op.pressure(u) * op.w)) if op.nrows else 0.0
     out = {
         "case": case.get("name"),
-        "dofs": int(basis.N), "order": order, "elements": int(skm.t.shape[1]),
-        "bodies": len(bodies), "duplicated_shared_vertices": ndup,
-        "newton_iterations": res.iterations, "converged": res.converged,
+        "dofs": int(basis.N),
+        "order": order,
+        "elements": int(skm.t.shape[1]),
+        "bodies": len(bodies),
+        "duplicated_shared_vertices": ndup,
+        "newton_iterations": res.iterations,
+        "converged": res.converged,
         "newton_history": [{k: v for k, v in h_.items()} for h_ in res.history],
         "applied_axial_force_N": ctl.value[0] if ctl.kind[0] == "force" else res.reactions["axial"],
         "reaction_force_N": res.reactions["axial"],
@@ -482,28 +593,39 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         "end_torque_Nm": res.reactions.get("twist", 0.0),
         "end_rotation_rad": res.amplitudes.get("twist", 0.0),
         "end_rotation": ld["end_rotation"],
-        "wires": wires, "contact_pairs": pair_res, "flags": flags,
-        "contact": {"pairs_found": len(pairs), "pairs_built": len(op.pairs), "points": op.nrows,
-                    "search_distance_m": search, "penalty_factor": ct["penalty_factor"],
-                    "penalty_Pa_per_m": sorted({r.penalty_Pa_per_m for r in op.pairs}),
-                    "total_normal_force_N": total_contact,
-                    "formulation": "Gauss-point-to-surface penalty, one pass (slave = higher body id; sheave master), "
-                                   "frictionless, small sliding"},
+        "wires": wires,
+        "contact_pairs": pair_res,
+        "flags": flags,
+        "contact": {
+            "pairs_found": len(pairs),
+            "pairs_built": len(op.pairs),
+            "points": op.nrows,
+            "search_distance_m": search,
+            "penalty_factor": ct["penalty_factor"],
+            "penalty_Pa_per_m": sorted({r.penalty_Pa_per_m for r in op.pairs}),
+            "total_normal_force_N": total_contact,
+            "formulation": "Gauss-point-to-surface penalty, one pass (slave = higher body id; sheave master), "
+            "frictionless, small sliding",
+        },
         "evaluation": {"end_band_m": band, "section_station_m": s_mid, "element_size_m": h},
         "supports": bc_meta,
         "linear_solver": sv["linear_solver"],
     }
     if fric is not None:
         out["contact"]["formulation"] = out["contact"]["formulation"].replace(
-            "frictionless", "Coulomb friction (regularised stick-slip, return map)")
+            "frictionless", "Coulomb friction (regularised stick-slip, return map)"
+        )
         out["contact"]["friction"] = {
-            "mu_wire_wire": ct["mu_wire_wire"], "mu_wire_sheave": ct["mu_wire_sheave"],
+            "mu_wire_wire": ct["mu_wire_wire"],
+            "mu_wire_sheave": ct["mu_wire_sheave"],
             "load_increments": int(ct.get("friction_load_steps", 4)),
             "tangential_penalty_ratio": ct.get("tangential_penalty_ratio", 1.0),
             "tangential_penalty_Pa_per_m": sorted({float(x) for x in np.unique(fric.eps_t)}),
             "linear_solver": "SuperLU (unsymmetric frictional tangent)",
             "increments": res.increments,
-            "stick_points": int(np.sum(res.status == 1)), "slip_points": int(np.sum(res.status == 2))}
+            "stick_points": int(np.sum(res.status == 1)),
+            "slip_points": int(np.sum(res.status == 2)),
+        }
     if straight:
         # strain in the middle of the strand from the core's mean axial displacement (no end effects)
         core = np.nonzero(body_elem == 0)[0]
@@ -516,6 +638,7 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
         lo, hi = np.abs(s_v - 0.25 * L) < 0.05 * L, np.abs(s_v - 0.75 * L) < 0.05 * L
         if lo.any() and hi.any():
             out["axial_strain_mid"] = float((ua[hi].mean() - ua[lo].mean()) / (s_v[hi].mean() - s_v[lo].mean()))
+
             # twist rates between L/4 and 3L/4 from the mean rotation (e_theta . u)/r about the strand
             # axis: of the first helical layer's vertices (the strand's unwinding, Costello's tau_s)
             # and of the core's outer vertices (with frictionless contact the core may turn
@@ -541,9 +664,18 @@ def solve_case(case: dict[str, Any], mesh: Any, axial_force_N: float | None = No
     T["post_s"] = time.perf_counter() - t
     T["total_s"] = time.perf_counter() - t0
     results = _sig(out)
-    return FieldSolution(results=results, timings={k: round(v, 3) for k, v in T.items()}, basis=basis, u=u,
-                         body_elem=body_elem, E_elem=E_elem, nu_elem=nu_elem, layer_elem=layer_of[body_elem],
-                         contact=op, sigma=sig)
+    return FieldSolution(
+        results=results,
+        timings={k: round(v, 3) for k, v in T.items()},
+        basis=basis,
+        u=u,
+        body_elem=body_elem,
+        E_elem=E_elem,
+        nu_elem=nu_elem,
+        layer_elem=layer_of[body_elem],
+        contact=op,
+        sigma=sig,
+    )
 
 
 def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T: dict[str, float]) -> SimpleNamespace:
@@ -554,7 +686,7 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
 
     from . import contact
     from .assembly import body_force_vector, elasticity_matrix
-    from .newton import solve_contact
+    from .newton import solve_contact as newton_solve
     from .solvers import get_solver, rigid_body_modes
 
     t0 = time.perf_counter()
@@ -586,20 +718,29 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
             fac = skm.boundaries.get(f"{b['name']}_lateral")
             d = wires_info.get(b["name"], {}).get("diameter_m")
             if fac is not None and len(fac):
-                surfaces.append(contact.Surface(b["name"], b["id"], np.asarray(fac), E_w, nu_w,
-                                                0.5 * d if d else None, "wire"))
+                surfaces.append(
+                    contact.Surface(b["name"], b["id"], np.asarray(fac), E_w, nu_w, 0.5 * d if d else None, "wire")
+                )
         else:
             fac = skm.boundaries.get("sheave_groove")
             rg = (info.get("placement") or {}).get("groove_radius_m")
             if fac is not None and len(fac):
-                surfaces.append(contact.Surface("sheave_groove", b["id"], np.asarray(fac),
-                                                mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
-                                                -rg if rg else None, "sheave"))
+                surfaces.append(
+                    contact.Surface(
+                        "sheave_groove",
+                        b["id"],
+                        np.asarray(fac),
+                        mat["sheave_youngs_modulus_Pa"],
+                        mat["sheave_poisson_ratio"],
+                        -rg if rg else None,
+                        "sheave",
+                    )
+                )
     all_f = np.concatenate([s.facets for s in surfaces])
     h = contact._mean_edge(skm, all_f)
     search = ct.get("search_distance_m") or 0.5 * h
     nrm, ar = contact.outward_normals(skm, all_f)
-    vn = contact.vertex_normals(skm, all_f, nrm, ar)
+    vn = contact.vertex_normals(skm, all_f, nrm)
     rigid_sheave = ct.get("sheave", "deformable") == "rigid" and any(b["kind"] == "sheave" for b in bodies)
     if rigid_sheave:  # the sheave body is held entirely (inert); the wires meet the exact torus groove
         surfaces = [s_ for s_ in surfaces if s_.kind != "sheave"]
@@ -607,38 +748,71 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
     rows = []
     if rigid_sheave:
         pl = info["placement"]
-        groove = contact.RigidGroove(center=tuple(pl["sheave_center_m"]), axis=tuple(pl["sheave_axis"]),
-                                     pitch_radius_m=float(pl.get("groove_centre_radius_m") or pl["pitch_radius_m"]),
-                                     groove_radius_m=float(pl["groove_radius_m"]))
+        groove = contact.RigidGroove(
+            center=tuple(pl["sheave_center_m"]),
+            axis=tuple(pl["sheave_axis"]),
+            pitch_radius_m=float(pl.get("groove_centre_radius_m") or pl["pitch_radius_m"]),
+            groove_radius_m=float(pl["groove_radius_m"]),
+        )
         for s_ in surfaces:
-            r = contact.build_rigid(skm, basis, s_, groove, search_m=search, penalty_factor=ct["penalty_factor"],
-                                    order=order, curvature=ct.get("curvature_correction", True), vn=vn,
-                                    name="rigid_groove")
+            r = contact.build_rigid(
+                skm,
+                basis,
+                s_,
+                groove,
+                search_m=search,
+                penalty_factor=ct["penalty_factor"],
+                order=order,
+                curvature=ct.get("curvature_correction", True),
+                vn=vn,
+                name="rigid_groove",
+            )
             if r is not None:
-                r.surfaces = (s_, contact.Surface("rigid_groove", -1, np.zeros(0, dtype=np.int64),
-                                                  mat["sheave_youngs_modulus_Pa"], mat["sheave_poisson_ratio"],
-                                                  -float(pl["groove_radius_m"]), "sheave"))
+                r.surfaces = (
+                    s_,
+                    contact.Surface(
+                        "rigid_groove",
+                        -1,
+                        np.zeros(0, dtype=np.int64),
+                        mat["sheave_youngs_modulus_Pa"],
+                        mat["sheave_poisson_ratio"],
+                        -float(pl["groove_radius_m"]),
+                        "sheave",
+                    ),
+                )
                 rows.append(r)
     for i, j in pairs:
-        r = contact.build_pair(skm, basis, surfaces[i], surfaces[j], search_m=search,
-                               penalty_factor=ct["penalty_factor"], order=order, curvature=ct.get("curvature_correction", True),
-                               vn=vn)
+        r = contact.build_pair(
+            skm,
+            basis,
+            surfaces[i],
+            surfaces[j],
+            search_m=search,
+            penalty_factor=ct["penalty_factor"],
+            order=order,
+            curvature=ct.get("curvature_correction", True),
+            vn=vn,
+        )
         if r is not None:
             rows.append(r)
     op = contact.assemble_operator(rows, basis.N)
     T["contact_search_s"] = time.perf_counter() - t
     say(f"solve: {len(op.pairs)} contact pairs, {op.nrows} contact points, search distance {search * 1e3:.3g} mm")
     fric = None
+    solve_contact: Callable[..., Any] = newton_solve
     if ct.get("friction"):
         # Coulomb friction (ropefem.fem.friction): tangential rows on the same contact points, mu per
         # pair kind, load in increments; its driver has solve_contact's signature and replaces it
         # below (the linear-solver choice is then ignored: the frictional tangent is unsymmetric, SuperLU)
         from .friction import build_friction, frictional_driver, mu_per_row
 
-        fric = build_friction(op, mu_per_row(op, ct["mu_wire_wire"], ct["mu_wire_sheave"]),
-                              tangential_penalty_factor=ct.get("tangential_penalty_ratio", 1.0),
-                              ref=-np.asarray(info["ends"]["end0"]["axis"], float))
-        solve_contact = frictional_driver(fric, int(ct.get("friction_load_steps", 4)))  # noqa: F811
+        fric = build_friction(
+            op,
+            mu_per_row(op, ct["mu_wire_wire"], ct["mu_wire_sheave"]),
+            tangential_penalty_factor=ct.get("tangential_penalty_ratio", 1.0),
+            ref=-np.asarray(info["ends"]["end0"]["axis"], float),
+        )
+        solve_contact = frictional_driver(fric, int(ct.get("friction_load_steps", 4)))
         say(f"solve: Coulomb friction, {ct.get('friction_load_steps', 4)} load increments, direct solver")
 
     opts: dict[str, Any] = {"rtol": sv["rtol"]}
@@ -649,8 +823,12 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
         opts["B"] = rigid_body_modes(basis)
         if order == 2:  # lets 'auto' pick the P2 -> P1 p-multigrid preconditioner (about 2x faster than plain AMG)
             opts["basis"] = basis
-    if op.nrows and fric is None and sv["linear_solver"] in ("auto", "contact-amg") \
-            and (sv["linear_solver"] == "contact-amg" or basis.N > 60_000):
+    if (
+        op.nrows
+        and fric is None
+        and sv["linear_solver"] in ("auto", "contact-amg")
+        and (sv["linear_solver"] == "contact-amg" or basis.N > 60_000)
+    ):
         # penalty contact between many bodies: plain SA aggregates straddle the wires and CG
         # stalls (143 vs 15 iterations on the coarse 1x36); aggregate body by body instead
         # (ropefem.fem.contact_solvers, docs/fem-contact.md "Contact solver at scale")
@@ -662,7 +840,24 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
         newton_kw = {"loose_rtol": 1e-4, "bordered": True, "penalty_path": (0.1, 0.3)}
     else:
         solver = get_solver(sv["linear_solver"], **opts)
-    return SimpleNamespace(skm=skm, body_elem=body_elem, bodies=bodies, ndup=ndup, order=order, basis=basis,
-                           E_elem=E_elem, nu_elem=nu_elem, K=K, f=f, h=h, search=search, pairs=pairs, op=op,
-                           fric=fric, solve_contact=solve_contact, rigid_sheave=rigid_sheave, solver=solver,
-                           newton_kw=newton_kw)
+    return SimpleNamespace(
+        skm=skm,
+        body_elem=body_elem,
+        bodies=bodies,
+        ndup=ndup,
+        order=order,
+        basis=basis,
+        E_elem=E_elem,
+        nu_elem=nu_elem,
+        K=K,
+        f=f,
+        h=h,
+        search=search,
+        pairs=pairs,
+        op=op,
+        fric=fric,
+        solve_contact=solve_contact,
+        rigid_sheave=rigid_sheave,
+        solver=solver,
+        newton_kw=newton_kw,
+    )

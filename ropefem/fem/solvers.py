@@ -25,11 +25,13 @@ the fixed DOFs and puts a diagonal back (SPD, same sparsity and 3x3 block patter
 AMG aggregation stay intact even where only some components of a node are fixed);
 ``skfem.condense`` instead removes DOFs, which breaks the 3x3 blocks of partially fixed nodes.
 """
+
 from __future__ import annotations
 
 import time
 import warnings
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -37,8 +39,19 @@ import scipy.sparse.linalg as spla
 
 from . import _kernels as _k
 
-__all__ = ["SolverError", "get_solver", "rigid_body_modes", "apply_dirichlet", "node_dofs", "facet_dofs",
-           "SOLVERS", "DirectSolver", "AMGCGSolver", "PMultigridSolver", "p1_to_p2_prolongation"]
+__all__ = [
+    "SolverError",
+    "get_solver",
+    "rigid_body_modes",
+    "apply_dirichlet",
+    "node_dofs",
+    "facet_dofs",
+    "SOLVERS",
+    "DirectSolver",
+    "AMGCGSolver",
+    "PMultigridSolver",
+    "p1_to_p2_prolongation",
+]
 
 
 class SolverError(RuntimeError):
@@ -50,13 +63,14 @@ class SolverError(RuntimeError):
         tail = ""
         if self.residuals:
             r = self.residuals
-            show = r if len(r) <= 8 else r[:4] + ["..."] + r[-3:]
+            show: list[Any] = r if len(r) <= 8 else [*r[:4], "...", *r[-3:]]
             tail = " | relative residuals: " + ", ".join(x if isinstance(x, str) else f"{x:.3e}" for x in show)
             tail += f" ({len(r) - 1} iterations)"
         super().__init__(message + tail)
 
 
 # --------------------------------------------------------------------------- helpers
+
 
 def _node_coords(x) -> np.ndarray:
     """Per-node coordinates (3, nnode) from a skfem vector basis or a (3, nnode) array."""
@@ -98,16 +112,22 @@ def rigid_body_modes(dof_coords, body: np.ndarray | None = None, *, stacked: boo
     cnt = np.bincount(bid, minlength=nbody).astype(float)
     cen = np.stack([np.bincount(bid, weights=X[c], minlength=nbody) for c in range(3)]) / cnt
     Xc = X - cen[:, bid]
-    size = np.sqrt(np.bincount(bid, weights=(Xc ** 2).sum(0), minlength=nbody) / cnt)
+    size = np.sqrt(np.bincount(bid, weights=(Xc**2).sum(0), minlength=nbody) / cnt)
     size[size == 0] = 1.0
     Xc = Xc / size[bid]
     x, y, z = Xc
     one, zero = np.ones(nn), np.zeros(nn)
     # rotation about axis a: u = e_a x (X - c)
-    modes = np.array([
-        [one, zero, zero], [zero, one, zero], [zero, zero, one],
-        [zero, -z, y], [z, zero, -x], [-y, x, zero],
-    ])  # (6, 3 comps, nn)
+    modes = np.array(
+        [
+            [one, zero, zero],
+            [zero, one, zero],
+            [zero, zero, one],
+            [zero, -z, y],
+            [z, zero, -x],
+            [-y, x, zero],
+        ]
+    )  # (6, 3 comps, nn)
     B = modes.transpose(2, 1, 0).reshape(3 * nn, 6)
     if not stacked or nbody <= 1:
         return B
@@ -156,8 +176,15 @@ def node_dofs(dofs: np.ndarray) -> np.ndarray:
     return (3 * n[:, None] + np.arange(3)).ravel()
 
 
-def apply_dirichlet(K, f: np.ndarray, dofs: np.ndarray, values: np.ndarray | float | None = None,
-                    *, diag: float | None = None, copy: bool = True) -> tuple[sp.csr_matrix, np.ndarray]:
+def apply_dirichlet(
+    K,
+    f: np.ndarray,
+    dofs: np.ndarray,
+    values: np.ndarray | float | None = None,
+    *,
+    diag: float | None = None,
+    copy: bool = True,
+) -> tuple[sp.csr_matrix, np.ndarray]:
     """Impose u[dofs] = values by zeroing rows/columns and putting ``diag`` on the diagonal.
 
     ``values``: scalar, one per entry of ``dofs`` or a full-length vector (default 0).
@@ -211,8 +238,9 @@ class _Stop(Exception):
     pass
 
 
-def _pcg(A, b, M, x0, rtol: float, maxiter: int, stall_window: int, stall_factor: float,
-         div_factor: float) -> tuple[np.ndarray, list[float], str]:
+def _pcg(
+    A, b, M, x0, rtol: float, maxiter: int, stall_window: int, stall_factor: float, div_factor: float
+) -> tuple[np.ndarray | None, list[float], str]:
     """Preconditioned CG (pyamg's) with relative residual history and stagnation/divergence stops.
 
     Returns (x, relative residuals, status) with status 'converged', 'maxiter', 'stagnated',
@@ -258,6 +286,7 @@ def _pcg(A, b, M, x0, rtol: float, maxiter: int, stall_window: int, stall_factor
 
 # --------------------------------------------------------------------------- solvers
 
+
 class DirectSolver:
     """Sparse LU (SuperLU). Keeps the factorisation for repeated solves with the same K."""
 
@@ -266,7 +295,7 @@ class DirectSolver:
     def __init__(self, check_rtol: float = 1e-6, symmetric: bool = True, **_ignored: Any):
         self.check_rtol = float(check_rtol)
         self.symmetric = bool(symmetric)
-        self._lu = None
+        self._lu: Any = None
         self._K = None
 
     def _factor(self, K, symmetric: bool):
@@ -275,8 +304,7 @@ class DirectSolver:
         # at 22,770 DOFs, with 20 % less fill (8.8 M against 10.9 M entries); an ill-conditioned
         # or indefinite matrix falls back to partial pivoting (see solve)
         if symmetric:
-            return spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                             options={"SymmetricMode": True})
+            return spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         return spla.splu(K)
 
     def update(self, K, reuse: bool = True) -> None:
@@ -303,12 +331,23 @@ class DirectSolver:
             rel = float(np.linalg.norm(K @ x - f)) / nb if np.all(np.isfinite(x)) else float("inf")
             if rel <= self.check_rtol or pivoting:
                 break
-            pivoting, self._K = True, None   # diagonal pivots were not enough: partial pivoting
-        info = {"solver": self.name, "iterations": 1, "residuals": [1.0, rel], "setup_s": t1 - t0,
-                "solve_s": t2 - t1, "reused_hierarchy": False, "dofs": int(K.shape[0])}
+            pivoting, self._K = True, None  # diagonal pivots were not enough: partial pivoting
+        info = {
+            "solver": self.name,
+            "iterations": 1,
+            "residuals": [1.0, rel],
+            "setup_s": t1 - t0,
+            "solve_s": t2 - t1,
+            "reused_hierarchy": False,
+            "dofs": int(K.shape[0]),
+        }
         if not rel <= self.check_rtol:
-            raise SolverError("direct solver: residual check failed - the matrix is singular or "
-                              "ill-conditioned (rigid-body motion not suppressed?)", [1.0, rel], info)
+            raise SolverError(
+                "direct solver: residual check failed - the matrix is singular or "
+                "ill-conditioned (rigid-body motion not suppressed?)",
+                [1.0, rel],
+                info,
+            )
         return x, info
 
 
@@ -345,24 +384,42 @@ class AMGCGSolver:
 
     name = "amg-cg"
 
-    def __init__(self, rtol: float = 1e-8, maxiter: int = 500, max_coarse: int = 3000,
-                 max_levels: int | None = None, two_level_max_dofs: int = 400_000,
-                 blocksize: int = 3, coarse_solver: str = "splu", strength: Any = ("symmetric", {"theta": 0.0}),
-                 smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
-                 smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
-                 improve_candidates: Any = None, reuse: bool = True, rebuild_factor: float = 1.5,
-                 stall_window: int = 60, stall_factor: float = 0.9, div_factor: float = 1e6,
-                 B: np.ndarray | None = None, **_ignored: Any):
+    def __init__(
+        self,
+        rtol: float = 1e-8,
+        maxiter: int = 500,
+        max_coarse: int = 3000,
+        max_levels: int | None = None,
+        two_level_max_dofs: int = 400_000,
+        blocksize: int = 3,
+        coarse_solver: str = "splu",
+        strength: Any = ("symmetric", {"theta": 0.0}),
+        smooth: Any = ("jacobi", {"omega": 4.0 / 3.0, "degree": 1, "weighting": "local"}),
+        smoother: Any = ("gauss_seidel", {"sweep": "symmetric"}),
+        improve_candidates: Any = None,
+        reuse: bool = True,
+        rebuild_factor: float = 1.5,
+        stall_window: int = 60,
+        stall_factor: float = 0.9,
+        div_factor: float = 1e6,
+        B: np.ndarray | None = None,
+        **_ignored: Any,
+    ):
         self.rtol, self.maxiter = float(rtol), int(maxiter)
-        self.opts = dict(max_coarse=int(max_coarse), coarse_solver=coarse_solver, strength=strength,
-                         smooth=smooth, improve_candidates=improve_candidates)
+        self.opts = dict(
+            max_coarse=int(max_coarse),
+            coarse_solver=coarse_solver,
+            strength=strength,
+            smooth=smooth,
+            improve_candidates=improve_candidates,
+        )
         self.smoother = smoother
         self.max_levels, self.two_level_max = max_levels, int(two_level_max_dofs)
         self.blocksize = int(blocksize)
         self.reuse, self.rebuild_factor = bool(reuse), float(rebuild_factor)
         self.stall = (int(stall_window), float(stall_factor), float(div_factor))
         self.B = B
-        self.ml = None
+        self.ml: Any = None
         self._base_its: int | None = None
         self._stale = False
 
@@ -377,7 +434,9 @@ class AMGCGSolver:
         try:
             ml = pyamg.smoothed_aggregation_solver(_as_bsr(K, bs), B=B, max_levels=levels, **self.opts)
         except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
-            raise SolverError(f"{self.name}: hierarchy setup failed: {exc} (singular matrix? unsupported body?)") from exc
+            raise SolverError(
+                f"{self.name}: hierarchy setup failed: {exc} (singular matrix? unsupported body?)"
+            ) from exc
         _csr_levels(ml, self.smoother)
         return ml
 
@@ -397,8 +456,7 @@ class AMGCGSolver:
         f = np.asarray(f, dtype=float)
         K = K if getattr(K, "format", None) == "csr" else sp.csr_matrix(K)  # keep identity: reuse checks
         t0, c0 = time.perf_counter(), time.process_time()
-        reused = self.ml is not None and self.reuse and not self._stale and B is None \
-            and self._shape == K.shape
+        reused = self.ml is not None and self.reuse and not self._stale and B is None and self._shape == K.shape
         if not reused:
             self.setup(K, B)
             self._shape = K.shape
@@ -414,12 +472,20 @@ class AMGCGSolver:
             setup_s, solve_s, reused = setup_s + t4 - t3, solve_s + time.perf_counter() - t4, False
             setup_c, solve_c = setup_c + c4 - c3, solve_c + time.process_time() - c4
         its = len(res) - 1
-        info = {"solver": self.name, "iterations": its, "residuals": res, "setup_s": setup_s,
-                "solve_s": solve_s, "setup_cpu_s": setup_c, "solve_cpu_s": solve_c,
-                "threads": _k.num_threads() if _k.HAVE_NUMBA else 1,
-                "reused_hierarchy": reused, "dofs": int(K.shape[0]),
-                "levels": [int(lv.A.shape[0]) for lv in self.ml.levels],
-                "operator_complexity": float(self.ml.operator_complexity())}
+        info = {
+            "solver": self.name,
+            "iterations": its,
+            "residuals": res,
+            "setup_s": setup_s,
+            "solve_s": solve_s,
+            "setup_cpu_s": setup_c,
+            "solve_cpu_s": solve_c,
+            "threads": _k.num_threads() if _k.HAVE_NUMBA else 1,
+            "reused_hierarchy": reused,
+            "dofs": int(K.shape[0]),
+            "levels": [int(lv.A.shape[0]) for lv in self.ml.levels],
+            "operator_complexity": float(self.ml.operator_complexity()),
+        }
         if status != "converged":
             raise SolverError(f"{self.name}: CG {status} (rtol {self.rtol:g}, maxiter {self.maxiter})", res, info)
         if self._base_its is None:
@@ -508,8 +574,16 @@ class MatvecChebyshev:
     Ritz value after ``power_its`` Lanczos steps (vectors in ``dtype``).  ``who`` names the solver
     in the error for a non-positive diagonal."""
 
-    def __init__(self, matvec, diag: np.ndarray, degree: int = 2, ratio: float = 30.0, dtype=np.float64,
-                 power_its: int = 12, who: str = "smoother"):
+    def __init__(
+        self,
+        matvec,
+        diag: np.ndarray,
+        degree: int = 2,
+        ratio: float = 30.0,
+        dtype=np.float64,
+        power_its: int = 12,
+        who: str = "smoother",
+    ):
         if np.any(diag <= 0):
             raise SolverError(f"{who}: non-positive diagonal entry (matrix not SPD)")
         self._matvec = matvec
@@ -547,8 +621,6 @@ class MatvecChebyshev:
         return (x, res) if residual else x
 
 
-
-
 class Chebyshev(MatvecChebyshev):
     """:class:`MatvecChebyshev` on a sparse matrix A.
 
@@ -582,12 +654,21 @@ class PMultigridSolver(AMGCGSolver):
 
     name = "p-multigrid"
 
-    def __init__(self, basis=None, P: sp.spmatrix | None = None, smoother_degree: int = 2,
-                 precond_dtype: str = "float32", smoother_ratio: float = 10.0, **opts: Any):
+    def __init__(
+        self,
+        basis=None,
+        P: sp.spmatrix | None = None,
+        smoother_degree: int = 2,
+        precond_dtype: str = "float32",
+        smoother_ratio: float = 10.0,
+        **opts: Any,
+    ):
         super().__init__(**opts)
         self.ratio = float(smoother_ratio)
         self.Ps = p1_to_p2_prolongation(basis, scalar=True) if (P is None and basis is not None) else None
-        self.P = P if P is not None else (sp.kron(self.Ps, sp.identity(3), format="csr") if self.Ps is not None else None)
+        self.P = (
+            P if P is not None else (sp.kron(self.Ps, sp.identity(3), format="csr") if self.Ps is not None else None)
+        )
         self.degree = int(smoother_degree)
         self.dtype = np.dtype(precond_dtype).type
         self.smoothP2: Chebyshev | None = None
@@ -656,8 +737,9 @@ class AutoSolver:
         if n <= self.nmax:
             return DirectSolver
         b = self.opts.get("basis")
-        if self.opts.get("P") is not None or (b is not None and getattr(b.elem, "elem", None) is not None
-                                             and int(b.elem.elem.maxdeg) == 2):
+        if self.opts.get("P") is not None or (
+            b is not None and getattr(b.elem, "elem", None) is not None and int(b.elem.elem.maxdeg) == 2
+        ):
             return PMultigridSolver
         return AMGCGSolver
 

@@ -5,6 +5,7 @@
 * :func:`rod_mesh`: a straight round bar along x.
 All lengths in m.  ``General.NumThreads = 1`` for reproducible meshes.
 """
+
 from __future__ import annotations
 
 import tempfile
@@ -12,8 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["hertz_cylinders_mesh", "hertz_boundaries", "rod_mesh", "classify_boundary", "TINY_1X6_TOML",
-           "UJ_1X6_STRAND_TOML"]
+__all__ = [
+    "hertz_cylinders_mesh",
+    "hertz_boundaries",
+    "rod_mesh",
+    "classify_boundary",
+    "TINY_1X6_TOML",
+    "UJ_1X6_STRAND_TOML",
+]
 
 
 def _gmsh():
@@ -38,8 +45,15 @@ def _load(gmsh):
         return skfem.MeshTet.load(str(p))
 
 
-def hertz_cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, h_coarse_m: float,
-                         fine_radius_m: float, growth: float = 0.25, gap_m: float = 1e-9):
+def hertz_cylinders_mesh(
+    R_m: float,
+    thickness_m: float,
+    h_fine_m: float,
+    h_coarse_m: float,
+    fine_radius_m: float,
+    growth: float = 0.25,
+    gap_m: float = 1e-9,
+):
     """Bodies 'bottom' (centre (0, -R)) and 'top' (centre (0, R + gap)), x >= 0 halves (symmetry
     x = 0), touching at the origin line along z; flat faces y = -R and y = R + gap; z in
     [0, thickness]. Element size h_fine within ``fine_radius_m`` of the contact line, then
@@ -59,7 +73,9 @@ def hertz_cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, h_coar
     e2 = occ.extrude(t, 0, 0, thickness_m, numElements=[1])
     occ.synchronize()
     f = gmsh.model.mesh.field.add("MathEval")
-    gmsh.model.mesh.field.setString(f, "F", f"Min({h_coarse_m:.9f}, {h_fine_m:.9f} + {growth:.9f}*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))")
+    gmsh.model.mesh.field.setString(
+        f, "F", f"Min({h_coarse_m:.9f}, {h_fine_m:.9f} + {growth:.9f}*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
+    )
     gmsh.model.mesh.field.setAsBackgroundMesh(f)
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e1 if x[0] == 3], name="bottom")
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e2 if x[0] == 3], name="top")
@@ -95,8 +111,9 @@ def classify_boundary(mesh, tests: dict) -> dict[str, np.ndarray]:
     return out
 
 
-def hertz_boundaries(mesh, R_m: float, thickness_m: float, gap_m: float,
-                     symmetry_plane: bool = True) -> dict[str, np.ndarray]:
+def hertz_boundaries(
+    mesh, R_m: float, thickness_m: float, gap_m: float, symmetry_plane: bool = True
+) -> dict[str, np.ndarray]:
     """Boundary facets of the two-cylinder meshes (:func:`hertz_cylinders_mesh`, and the full
     cylinders of ``friction_cases``): 'ends' (z = 0 and z = thickness), 'sym' (x = 0; only with
     ``symmetry_plane``), 'bflat' (y = -R), 'tflat' (y = R + gap), then the curved surfaces
@@ -105,8 +122,12 @@ def hertz_boundaries(mesh, R_m: float, thickness_m: float, gap_m: float,
     tests = {"ends": lambda x, y, z: (abs(z) < tol) | (abs(z - T) < tol)}
     if symmetry_plane:
         tests["sym"] = lambda x, y, z: abs(x) < tol
-    tests |= {"bflat": lambda x, y, z: abs(y + R) < tol, "tflat": lambda x, y, z: abs(y - R - gap_m) < tol,
-              "bcurv": lambda x, y, z: y < 0, "tcurv": lambda x, y, z: y > 0}
+    tests |= {
+        "bflat": lambda x, y, z: abs(y + R) < tol,
+        "tflat": lambda x, y, z: abs(y - R - gap_m) < tol,
+        "bcurv": lambda x, y, z: y < 0,
+        "tcurv": lambda x, y, z: y > 0,
+    }
     return classify_boundary(mesh, tests)
 
 
@@ -124,7 +145,10 @@ direction = "Z"
 
 #: A short straight 1x6 strand case (P1, direct solver, 30 mm): the smallest real strand solve,
 #: shared by the CLI and friction tests and the friction verification study.
-TINY_1X6_TOML = '\nname = "tiny-1x6"' + UJ_1X6_STRAND_TOML + """[placement]
+TINY_1X6_TOML = (
+    '\nname = "tiny-1x6"'
+    + UJ_1X6_STRAND_TOML
+    + """[placement]
 kind = "straight"
 length_m = 0.03
 [mesh]
@@ -137,3 +161,4 @@ axial_force_N = 20000.0
 order = 1
 linear_solver = "direct"
 """
+)

@@ -5,10 +5,12 @@ nodal values); mid-edge values are not shown. Vertices are duplicated per body, 
 projected per body (stress, von Mises) show their jumps between wires in ParaView, and the
 bodies can be separated with a Threshold on ``wire_id``.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +24,14 @@ VOIGT = ("xx", "yy", "zz", "xy", "yz", "xz")
 _VIDX = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
 
 
-def write_vtu(path: str | Path, points: np.ndarray, cells: np.ndarray, point_data: Mapping[str, Any] | None = None,
-              cell_data: Mapping[str, Any] | None = None, cell_type: str = "tetra") -> Path:
+def write_vtu(
+    path: str | Path,
+    points: np.ndarray,
+    cells: np.ndarray,
+    point_data: Mapping[str, Any] | None = None,
+    cell_data: Mapping[str, Any] | None = None,
+    cell_type: str = "tetra",
+) -> Path:
     """Write an unstructured grid (points (n, 3), cells (m, k)) atomically; arrays as float64/int32."""
     import meshio
 
@@ -32,20 +40,31 @@ def write_vtu(path: str | Path, points: np.ndarray, cells: np.ndarray, point_dat
     for k, v in pd.items():
         if v.shape[0] != points.shape[0]:
             raise ValueError(f"point data {k!r} has {v.shape[0]} rows, mesh has {points.shape[0]} points")
-    for k, v in cd.items():
-        if v[0].shape[0] != cells.shape[0]:
-            raise ValueError(f"cell data {k!r} has {v[0].shape[0]} rows, mesh has {cells.shape[0]} cells")
-    m = meshio.Mesh(np.asarray(points, dtype=float), [(cell_type, np.asarray(cells, dtype=np.int64))],
-                    point_data=pd, cell_data=cd)
+    for k, vs in cd.items():
+        if vs[0].shape[0] != cells.shape[0]:
+            raise ValueError(f"cell data {k!r} has {vs[0].shape[0]} rows, mesh has {cells.shape[0]} cells")
+    m = meshio.Mesh(
+        np.asarray(points, dtype=float), [(cell_type, np.asarray(cells, dtype=np.int64))], point_data=pd, cell_data=cd
+    )
     path = Path(path)
     with atomic_path(path) as tmp:
         meshio.write(tmp, m, file_format="vtu", binary=True, compression="zlib")
     return path
 
 
-def solution_vtu(path: str | Path, basis, u: np.ndarray, body_elem: np.ndarray, E_elem: Any, nu_elem: Any,
-                 *, cell_data: Mapping[str, Any] | None = None, point_data: Mapping[str, Any] | None = None,
-                 sigma: np.ndarray | None = None, intorder: int = 2) -> Path:
+def solution_vtu(
+    path: str | Path,
+    basis,
+    u: np.ndarray,
+    body_elem: np.ndarray,
+    E_elem: Any,
+    nu_elem: Any,
+    *,
+    cell_data: Mapping[str, Any] | None = None,
+    point_data: Mapping[str, Any] | None = None,
+    sigma: np.ndarray | None = None,
+    intorder: int = 2,
+) -> Path:
     """Write displacement (m), stress (6 comps, ``VOIGT`` order, Pa), von_mises (Pa),
     max_principal (Pa) on the per-body duplicated linear mesh.
 
@@ -61,11 +80,15 @@ def solution_vtu(path: str | Path, basis, u: np.ndarray, body_elem: np.ndarray, 
     T = np.empty((S.shape[0], 3, 3))
     for k, (i, j) in enumerate(_VIDX):
         T[:, i, j] = T[:, j, i] = S[:, k]
-    pd = {"displacement": vertex_displacement(basis, u)[nf.vertex], "stress": S,
-          "von_mises": von_mises(T), "max_principal": principal(T)[:, 0]}
-    for k, v in (point_data or {}).items():
-        pd[k] = np.asarray(v)[nf.vertex]
+    pd = {
+        "displacement": vertex_displacement(basis, u)[nf.vertex],
+        "stress": S,
+        "von_mises": von_mises(T),
+        "max_principal": principal(T)[:, 0],
+    }
+    for name, v in (point_data or {}).items():
+        pd[name] = np.asarray(v)[nf.vertex]
     cd = {"body_id": np.asarray(body_elem, dtype=np.int32)}
-    for k, v in (cell_data or {}).items():
-        cd[k] = np.asarray(v)
+    for name, v in (cell_data or {}).items():
+        cd[name] = np.asarray(v)
     return write_vtu(path, nf.points, nf.cells, pd, cd)

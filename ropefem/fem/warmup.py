@@ -6,6 +6,7 @@ on-disk cache.  A batch worker calls :func:`warm_up` at start-up, while it waits
 that the client pre-builds, so its first case costs what the later ones do.  Nothing here
 changes a result: it assembles the stiffness of a one-cube mesh and throws it away.
 """
+
 from __future__ import annotations
 
 import numpy as np

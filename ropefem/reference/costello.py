@@ -37,6 +37,7 @@ Scaling F/eps by the total area ratio instead is exact only for fixed ends: with
 wire bending and torsion terms (~ s^2) and the core/helix ratio enter k_tt and k_te (2.3 % on
 the U&J strand at 2.5 elements per diameter, see docs/verification.md).
 """
+
 from __future__ import annotations
 
 import math
@@ -59,12 +60,12 @@ class StrandResponse:
     twist_rad_per_m: float
     torque_Nm: float
     core_force_N: float
-    helical_wire_force_N: float        # T2: axial force in one helical wire
-    helical_wire_strain: float         # xi2
+    helical_wire_force_N: float  # T2: axial force in one helical wire
+    helical_wire_strain: float  # xi2
     core_stress_Pa: float
-    helical_wire_stress_Pa: float      # T2 / (pi R2^2)
-    contact_line_load_N_per_m: float   # |X2| between core and one helical wire
-    core_share: float                  # core force / strand force
+    helical_wire_stress_Pa: float  # T2 / (pi R2^2)
+    contact_line_load_N_per_m: float  # |X2| between core and one helical wire
+    core_share: float  # core force / strand force
 
 
 @dataclass(frozen=True)
@@ -79,8 +80,8 @@ class SimpleStrand:
     E: float = 200e9
     nu: float = 0.3
     helix_radius_m: float | None = None
-    core_area_scale: float = 1.0       # model section area / pi R1^2 (1 = exact round wire)
-    helical_area_scale: float = 1.0    # model section area / pi R2^2
+    core_area_scale: float = 1.0  # model section area / pi R1^2 (1 = exact round wire)
+    helical_area_scale: float = 1.0  # model section area / pi R2^2
 
     @property
     def r2(self) -> float:
@@ -102,19 +103,19 @@ class SimpleStrand:
         dr2 = -nu * (self.R1 * eps + self.R2 * xi2)
         s, c = math.sin(a), math.cos(a)
         kap, tau = c * c / r2, s * c / r2
-        dkap = -(2 * s * c / r2) * da - (c * c / r2 ** 2) * dr2
-        dtau = (math.cos(2 * a) / r2) * da - (s * c / r2 ** 2) * dr2
+        dkap = -(2 * s * c / r2) * da - (c * c / r2**2) * dr2
+        dtau = (math.cos(2 * a) / r2) * da - (s * c / r2**2) * dr2
         E, R1, R2 = self.E, self.R1, self.R2
         s1, s2 = self.core_area_scale, self.helical_area_scale
-        I2 = s2 ** 2 * math.pi * R2 ** 4 / 4
-        T2 = E * s2 * math.pi * R2 ** 2 * xi2
+        I2 = s2**2 * math.pi * R2**4 / 4
+        T2 = E * s2 * math.pi * R2**2 * xi2
         G2 = E * I2 * dkap
         H2 = E * I2 / (1 + nu) * dtau
         N2 = H2 * kap - G2 * tau
         X2 = N2 * tau - T2 * kap
-        Fc = E * s1 * math.pi * R1 ** 2 * eps
+        Fc = E * s1 * math.pi * R1**2 * eps
         F = Fc + self.m * (T2 * s + N2 * c)
-        GJ1 = E / (2 * (1 + nu)) * s1 ** 2 * math.pi * R1 ** 4 / 2
+        GJ1 = E / (2 * (1 + nu)) * s1**2 * math.pi * R1**4 / 2
         M = GJ1 * tau_s + self.m * (H2 * s + G2 * c + r2 * (T2 * c - N2 * s))
         return dict(F=F, M=M, Fc=Fc, T2=T2, xi2=xi2, X2=X2)
 
@@ -136,14 +137,21 @@ class SimpleStrand:
             raise ValueError("end_rotation must be 'fixed' or 'free'")
         eps = axial_force_N / (k[0, 0] + k[0, 1] * ratio)
         st = self._state(eps, ratio * eps)
-        A1 = self.core_area_scale * math.pi * self.R1 ** 2
-        A2 = self.helical_area_scale * math.pi * self.R2 ** 2
+        A1 = self.core_area_scale * math.pi * self.R1**2
+        A2 = self.helical_area_scale * math.pi * self.R2**2
         return StrandResponse(
-            axial_force_N=float(st["F"]), axial_strain=float(eps), twist_rad_per_m=float(ratio * eps),
-            torque_Nm=float(st["M"]), core_force_N=float(st["Fc"]), helical_wire_force_N=float(st["T2"]),
-            helical_wire_strain=float(st["xi2"]), core_stress_Pa=float(st["Fc"] / A1),
-            helical_wire_stress_Pa=float(st["T2"] / A2), contact_line_load_N_per_m=float(abs(st["X2"])),
-            core_share=float(st["Fc"] / st["F"]))
+            axial_force_N=float(st["F"]),
+            axial_strain=float(eps),
+            twist_rad_per_m=float(ratio * eps),
+            torque_Nm=float(st["M"]),
+            core_force_N=float(st["Fc"]),
+            helical_wire_force_N=float(st["T2"]),
+            helical_wire_strain=float(st["xi2"]),
+            core_stress_Pa=float(st["Fc"] / A1),
+            helical_wire_stress_Pa=float(st["T2"] / A2),
+            contact_line_load_N_per_m=float(abs(st["X2"])),
+            core_share=float(st["Fc"] / st["F"]),
+        )
 
     def axial_stiffness_N(self, end_rotation: str = "fixed") -> float:
         """F / eps (N)."""

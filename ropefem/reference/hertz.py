@@ -11,6 +11,7 @@ Sources
 All quantities SI: forces N, line loads N/m, lengths m, stresses Pa (compression negative in
 the stress field; pressures positive).
 """
+
 from __future__ import annotations
 
 import math
@@ -18,13 +19,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["effective_modulus", "effective_radius", "LineContact", "line_contact",
-           "line_subsurface_stresses", "line_max_von_mises", "PointContact", "crossed_cylinders"]
+__all__ = [
+    "effective_modulus",
+    "effective_radius",
+    "LineContact",
+    "line_contact",
+    "line_subsurface_stresses",
+    "line_max_von_mises",
+    "PointContact",
+    "crossed_cylinders",
+]
 
 
 def effective_modulus(E1: float, nu1: float, E2: float, nu2: float) -> float:
     """Contact modulus E* (Pa): 1/E* = (1-nu1^2)/E1 + (1-nu2^2)/E2 (Johnson 1985, ch. 4)."""
-    return 1.0 / ((1.0 - nu1 ** 2) / E1 + (1.0 - nu2 ** 2) / E2)
+    return 1.0 / ((1.0 - nu1**2) / E1 + (1.0 - nu2**2) / E2)
 
 
 def effective_radius(R1: float, R2: float) -> float:
@@ -39,11 +48,11 @@ def effective_radius(R1: float, R2: float) -> float:
 @dataclass(frozen=True)
 class LineContact:
     line_load_N_per_m: float
-    half_width_m: float        # b
-    peak_pressure_Pa: float    # p0
-    max_von_mises_Pa: float    # maximum subsurface von Mises stress (plane strain)
+    half_width_m: float  # b
+    peak_pressure_Pa: float  # p0
+    max_von_mises_Pa: float  # maximum subsurface von Mises stress (plane strain)
     depth_max_von_mises_m: float
-    max_shear_Pa: float        # maximum principal shear stress tau_1 on the axis
+    max_shear_Pa: float  # maximum principal shear stress tau_1 on the axis
 
     def pressure(self, x_m: np.ndarray) -> np.ndarray:
         """Hertz pressure p(x) = p0 sqrt(1 - x^2/b^2) (Hertz; Johnson 1985, ch. 4)."""
@@ -75,7 +84,7 @@ def line_max_von_mises(p0: float, b: float, nu: float) -> tuple[float, float]:
     i = int(np.argmax(vm))
     lo, hi = z[max(i - 1, 0)], z[min(i + 1, len(z) - 1)]
     g = (math.sqrt(5) - 1) / 2
-    f = lambda zz: float(_vm(*line_subsurface_stresses(p0, b, np.array([zz]), nu))[0])  # noqa: E731
+    f = lambda zz: float(_vm(*line_subsurface_stresses(p0, b, np.array([zz]), nu))[0])
     for _ in range(60):
         a, c = hi - g * (hi - lo), lo + g * (hi - lo)
         if f(a) > f(c):
@@ -86,8 +95,15 @@ def line_max_von_mises(p0: float, b: float, nu: float) -> tuple[float, float]:
     return f(zm), float(zm)
 
 
-def line_contact(line_load_N_per_m: float, R1: float, R2: float, E1: float, nu1: float,
-                 E2: float | None = None, nu2: float | None = None) -> LineContact:
+def line_contact(
+    line_load_N_per_m: float,
+    R1: float,
+    R2: float,
+    E1: float,
+    nu1: float,
+    E2: float | None = None,
+    nu2: float | None = None,
+) -> LineContact:
     """Hertz line contact of two parallel cylinders (radii R1, R2 in m; R2 < 0 for a concave
     groove) under a line load P' (N/m).
 
@@ -116,12 +132,20 @@ def line_contact(line_load_N_per_m: float, R1: float, R2: float, E1: float, nu1:
 @dataclass(frozen=True)
 class PointContact:
     force_N: float
-    semi_axes_m: tuple[float, float]   # (a, b), a >= b
-    peak_pressure_Pa: float            # p0 = 3 P / (2 pi a b)
+    semi_axes_m: tuple[float, float]  # (a, b), a >= b
+    peak_pressure_Pa: float  # p0 = 3 P / (2 pi a b)
 
 
-def crossed_cylinders(force_N: float, R1: float, R2: float, theta_rad: float, E1: float, nu1: float,
-                      E2: float | None = None, nu2: float | None = None) -> PointContact:
+def crossed_cylinders(
+    force_N: float,
+    R1: float,
+    R2: float,
+    theta_rad: float,
+    E1: float,
+    nu1: float,
+    E2: float | None = None,
+    nu2: float | None = None,
+) -> PointContact:
     """Hertz point contact of two cylinders whose axes cross at angle theta (rad).
 
     Relative curvatures (Johnson 1985, ch. 4, with the cylinder curvatures 1/R1, 1/R2):
@@ -135,16 +159,16 @@ def crossed_cylinders(force_N: float, R1: float, R2: float, theta_rad: float, E1
     nu2 = nu1 if nu2 is None else nu2
     Es = effective_modulus(E1, nu1, E2, nu2)
     s = 0.5 * (1 / R1 + 1 / R2)
-    d = 0.5 * math.sqrt(1 / R1 ** 2 + 1 / R2 ** 2 + 2 * math.cos(2 * theta_rad) / (R1 * R2))
+    d = 0.5 * math.sqrt(1 / R1**2 + 1 / R2**2 + 2 * math.cos(2 * theta_rad) / (R1 * R2))
     A, B = 0.5 * (s - d), 0.5 * (s + d)
     if A <= 0:
         raise ValueError("parallel cylinders: use line_contact")
     Rp, Rpp = 1 / (2 * A), 1 / (2 * B)
     Re = math.sqrt(Rp * Rpp)
     ratio = Rp / Rpp
-    F1 = 1.0 - (ratio ** 0.0602 - 1.0) ** 1.456
+    F1 = 1.0 - (ratio**0.0602 - 1.0) ** 1.456
     c = (3 * force_N * Re / (4 * Es)) ** (1 / 3) * F1
-    k = (A / B) ** (2 / 3)               # b/a
+    k = (A / B) ** (2 / 3)  # b/a
     a = c / math.sqrt(k)
     bb = c * math.sqrt(k)
     p0 = 3 * force_N / (2 * math.pi * a * bb)

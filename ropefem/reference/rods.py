@@ -19,6 +19,7 @@
   the strand (its angle to the bending plane), the restraint by the core and neighbouring
   wires, and friction (stick), which can raise the wire stress well above this full-slip value.
 """
+
 from __future__ import annotations
 
 import math
@@ -33,8 +34,7 @@ def bending_stress_straight(E_Pa: float, wire_diameter_m: float, bend_diameter_m
     return E_Pa * wire_diameter_m / bend_diameter_m
 
 
-def bending_stress_helical(E_Pa: float, wire_diameter_m: float, bend_diameter_m: float,
-                           lay_angle_rad: float) -> float:
+def bending_stress_helical(E_Pa: float, wire_diameter_m: float, bend_diameter_m: float, lay_angle_rad: float) -> float:
     """sigma_b = E delta cos^2(beta) / D (Pa): a wire crossing a bend of diameter D (of the
     surface through the wire's centreline, m) at the angle beta (rad), free to slip."""
     return bending_stress_straight(E_Pa, wire_diameter_m, bend_diameter_m) * math.cos(lay_angle_rad) ** 2
