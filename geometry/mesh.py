@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ropefem.cache import cache_root, check_entry, checked_cache, content_hash, seal
-from ropefem.folders import file_lock, staged
+from ropefem.cache import cache_root, check_entry, checked_cache, content_hash, seal, staged
+from ropefem.fsops import file_lock
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import status
 

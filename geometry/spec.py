@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ropefem.schema import Bool, CaseError, Int, Num, Section, Str, Table
 
 #: bump when a code change alters meshes, so cached meshes (and the solutions on them) are not reused
@@ -92,6 +94,19 @@ MESH = Section(
     default={},
     doc="mesh settings",
 )
+
+
+def strand_wire_diameters(strand: dict[str, Any]) -> np.ndarray:
+    """Wire diameters (m) in FE body order: core, then layer by layer, index ascending."""
+    d = [strand["core_diameter_m"]]
+    for layer in strand["layers"]:
+        d += [layer["wire_diameter_m"]] * layer["n_wires"]
+    return np.asarray(d, dtype=float)
+
+
+def strand_metallic_area(strand: dict[str, Any]) -> float:
+    """Sum of the wire cross-sections (m^2), the standard definition of metallic area."""
+    return float(np.sum(math.pi / 4 * strand_wire_diameters(strand) ** 2))
 
 
 def strand_radius(strand: dict[str, Any]) -> float:

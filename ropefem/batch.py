@@ -50,8 +50,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .case import read_toml, strand_case_spec
-from .folders import BATCH_LOCK, claim_batch_folder, fault_point, recover_leftovers, refuse_special
+from .case import check_input_file, read_toml, strand_case_spec
+from .folders import BATCH_LOCK, claim_batch_folder, recover_leftovers
+from .fsops import fault_point
 from .io import atomic_path, write_json, write_text
 from .schema import Bool, CaseError, Int, Name, Section, Str, Table, validate
 
@@ -185,7 +186,7 @@ def load_batch(path: str | Path) -> Batch:
     head = validate(BATCH_SPEC, {k: v for k, v in raw.items() if k != "sweep"} | {"sweep": {}})
     base = Path(head["base_case"])
     base = (base if base.is_absolute() else path.resolve().parent / base).resolve()
-    refuse_special(base, "base_case", head["base_case"])
+    check_input_file(base, "base_case", head["base_case"])
     base_raw = read_toml(base)
     sweep: dict[str, list[Any]] = {}
     for key, values in sweep_raw.items():

@@ -15,10 +15,15 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from .folders import check_free_space, refused_place
+from .fsops import TMP_TAG, make_dir, private_tempdir_mode, swap
 from .io import write_json
 from .schema import CaseError
 
@@ -32,7 +37,6 @@ __all__ = [
     "CACHE_MARKER",
     "ENTRY_SEAL",
     "CACHE_VERSION",
-    "remove_cache",
 ]
 
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
@@ -43,7 +47,7 @@ CACHE_MARKER = ".ropefem-cache.json"
 #: per entry: {"files": {name: {"size": bytes, "sha256": hex}}}
 ENTRY_SEAL = ".ropefem-entry.json"
 #: the folders a ropefem cache holds (an older cache without a marker is recognised by them)
-_LAYOUT = {"loads", "meshes", "solutions", "locks", "dynamics", CACHE_MARKER}
+CACHE_LAYOUT = {"loads", "meshes", "solutions", "locks", "dynamics", CACHE_MARKER}
 
 _checked: set[Path] = set()
 
@@ -83,7 +87,7 @@ def checked_cache(folder: str | os.PathLike, option: str = "--cache", create: bo
         raise CaseError(option, str(folder), allowed, "exists and is not a folder")
     check_free_space(path, option, folder)
     if path.is_dir() and not (path / CACHE_MARKER).is_file():
-        other = sorted(p.name for p in path.iterdir() if p.name not in _LAYOUT)
+        other = sorted(p.name for p in path.iterdir() if p.name not in CACHE_LAYOUT)
         if other:
             shown = ", ".join(other[:3]) + (f", ... ({len(other)} in all)" if len(other) > 3 else "")
             raise CaseError(option, str(folder), allowed, f"holds files that are not a ropefem cache ({shown})")
@@ -140,18 +144,45 @@ def check_entry(folder: Path, required: tuple[str, ...] = ()) -> str | None:
     return None
 
 
-def remove_cache(folder: Path) -> list[str]:
-    """Remove a ropefem cache folder's own contents (its layout folders and marker); returns what
-    is left (files that are not the cache's)."""
-    import shutil
+def publish_dir(staging: Path, final: Path) -> Path:
+    """Put the finished folder ``staging`` at ``final`` atomically; the folder it replaces (a
+    cache entry: ropefem's alone) is removed."""
+    old = swap(staging, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
 
-    if not (folder / CACHE_MARKER).is_file():
-        return [str(folder)] if folder.exists() else []
-    for name in sorted(_LAYOUT - {CACHE_MARKER}):
-        if (folder / name).is_dir() and not (folder / name).is_symlink():
-            shutil.rmtree(folder / name)
-    (folder / CACHE_MARKER).unlink()
-    left = sorted(str(p) for p in folder.iterdir())
-    if not left:
-        folder.rmdir()
-    return left
+
+@contextmanager
+def staged(final: Path) -> Iterator[Path]:
+    """Yield a temporary folder beside ``final`` (a cache entry); publish it on success.
+
+    Call it holding the entry's :func:`file_lock`: staging folders of the same entry that a
+    killed process left behind are removed first.
+    """
+    make_dir(final.parent)
+    for left in final.parent.glob(f".{final.name}{TMP_TAG}*"):
+        shutil.rmtree(left, ignore_errors=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{TMP_TAG}", dir=final.parent))
+    private_tempdir_mode(tmp)
+    try:
+        yield tmp
+        publish_dir(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def link_tree(src: Path, dst: Path) -> None:
+    """Copy ``src`` into ``dst`` with hard links where possible (cached files are never modified
+    in place - every writer replaces them atomically - so sharing inodes is safe)."""
+    make_dir(dst)
+    for item in sorted(src.iterdir()):
+        target = dst / item.name
+        if item.is_dir():
+            link_tree(item, target)
+            continue
+        try:
+            os.link(item, target)
+        except OSError:
+            shutil.copy2(item, target)

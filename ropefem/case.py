@@ -11,6 +11,8 @@ composes the specs, registered here by import path so stages stay decoupled.
 from __future__ import annotations
 
 import importlib
+import os
+import stat
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,15 @@ except ModuleNotFoundError:  # Python 3.10
 
 from .schema import CaseError, Name, Section, Str, validate
 
-__all__ = ["read_toml", "load_case", "validate_case", "load_machine_case", "strand_case_spec", "STRAND_SECTIONS"]
+__all__ = [
+    "check_input_file",
+    "read_toml",
+    "load_case",
+    "validate_case",
+    "load_machine_case",
+    "strand_case_spec",
+    "STRAND_SECTIONS",
+]
 
 #: top-level table -> "module:attribute" of its Section spec
 STRAND_SECTIONS: dict[str, str] = {
@@ -118,3 +128,23 @@ def load_machine_case(path: str | Path) -> dict[str, Any]:
     except AttributeError:
         pass
     return case
+
+
+def check_input_file(path: Path, key: str, value: Any) -> None:
+    """:class:`CaseError` unless ``path`` is a regular file this process can read."""
+    allowed = "a readable regular file (a relative path starts at the case file's folder)"
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise CaseError(key, value, allowed, "no such file") from None
+    except OSError as exc:
+        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise CaseError(key, value, allowed, "is a folder")
+    if not stat.S_ISREG(st.st_mode):
+        raise CaseError(key, value, allowed, "not a regular file (a device, pipe or socket)")
+    try:
+        with open(path, "rb") as fh:
+            fh.read(1)
+    except OSError as exc:
+        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None

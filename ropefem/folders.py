@@ -26,13 +26,10 @@ Every command that writes a folder (``run``, ``mesh``, ``solve``, ``dynamics``, 
 
 from __future__ import annotations
 
-import ctypes
-import errno
 import fcntl
 import json
 import os
 import shutil
-import signal
 import stat
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -41,133 +38,43 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .io import dir_mode, file_mode, write_json
+from .fsops import OLD_TAG, TMP_TAG, fault_point, file_mode, make_dir, private_tempdir_mode, same_inode, swap, walk
+from .io import write_json
 from .progress import status
 from .schema import CaseError
 
 __all__ = [
     "MARKER",
+    "LOCK_TAG",
+    "discard",
+    "BATCH_LOCK",
     "OutputClaim",
+    "BusyError",
     "claim_output",
     "output_folder",
     "recover",
-    "file_lock",
-    "staged",
-    "publish_dir",
-    "link_tree",
-    "file_mode",
-    "dir_mode",
-    "make_dir",
-    "private_tempdir_mode",
-    "refuse_special",
-    "fault_point",
-    "BusyError",
-    "refused_place",
-    "read_marker",
     "recover_leftovers",
     "claim_batch_folder",
+    "read_marker",
+    "refused_place",
     "check_free_space",
     "min_free_bytes",
-    "remove_owned",
 ]
 
 #: marker file of every folder ropefem publishes (JSON: command, case, files)
 MARKER = ".ropefem.json"
 #: present in a staging folder until its marker is written: everything in it is ropefem's
 STAGING_FLAG = ".ropefem-staging"
-_TMP_TAG = ".ropefem-tmp-"
-_OLD_TAG = ".ropefem-old-"
-_LOCK_TAG = ".ropefem-lock"
+LOCK_TAG = ".ropefem-lock"
 #: lock file of a batch, inside its folder
 BATCH_LOCK = ".batch.lock"
-
-_RENAME_NOREPLACE, _RENAME_EXCHANGE, _AT_FDCWD = 1, 2, -100
 
 
 class BusyError(CaseError):
     """Another ropefem process is writing the same folder."""
 
 
-# ----------------------------------------------------------------------------- permissions
-
-
-def private_tempdir_mode(path: Path) -> Path:
-    """``mkdtemp`` makes folders 0700: give ``path`` the umask's mode, as ``mkdir`` would."""
-    os.chmod(path, dir_mode())
-    return path
-
-
-def make_dir(path: Path) -> Path:
-    """``mkdir -p`` (modes from the umask)."""
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
-# ----------------------------------------------------------------------------- fault injection
-
-
-def fault_point(name: str) -> None:
-    """Kill this process (SIGKILL) here when ``$ROPEFEM_FAULT`` names this point (tests only)."""
-    if os.environ.get("ROPEFEM_FAULT") == name:
-        os.kill(os.getpid(), signal.SIGKILL)
-
-
-# ----------------------------------------------------------------------------- rename primitives
-
-
-def _renameat2(src: Path, dst: Path, flags: int) -> bool:
-    """``renameat2(src, dst, flags)``; False where the kernel, libc or filesystem lacks it (or
-    ``$ROPEFEM_RENAME_EXCHANGE=0`` asks for the two-rename fallback, for its tests)."""
-    fn = getattr(_libc(), "renameat2", None)
-    if fn is None or os.environ.get("ROPEFEM_RENAME_EXCHANGE") == "0":
-        return False
-    if fn(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
-        return True
-    err = ctypes.get_errno()
-    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
-        return False
-    raise OSError(err, os.strerror(err), str(dst))
-
-
-_LIBC: Any = None
-
-
-def _libc() -> Any:
-    global _LIBC
-    if _LIBC is None:
-        try:
-            _LIBC = ctypes.CDLL(None, use_errno=True)
-        except OSError:
-            _LIBC = False
-    return _LIBC or object()
-
-
-def _move_new(src: Path, dst: Path) -> None:
-    """Rename ``src`` to ``dst``, which must not exist (never replaces a folder that appeared)."""
-    if not _renameat2(src, dst, _RENAME_NOREPLACE):
-        if dst.exists() or dst.is_symlink():
-            raise FileExistsError(errno.EEXIST, "appeared while publishing", str(dst))
-        os.rename(src, dst)
-
-
 # ----------------------------------------------------------------------------- scanning
-
-
-def _walk(root: Path) -> tuple[list[str], list[str]]:
-    """(entries that are not folders, folders) below ``root``, relative POSIX paths; links are
-    listed, never followed."""
-    files: list[str] = []
-    dirs: list[str] = []
-    for top, dnames, fnames in os.walk(root, followlinks=False):
-        rel = Path(top).relative_to(root)
-        for d in list(dnames):
-            if os.path.islink(os.path.join(top, d)):  # a link to a folder is an entry, not a folder
-                dnames.remove(d)
-                fnames.append(d)
-            else:
-                dirs.append((rel / d).as_posix())
-        files += [(rel / f).as_posix() for f in fnames]
-    return sorted(files), sorted(dirs)
 
 
 def _stamp(path: Path) -> list[int]:
@@ -209,7 +116,7 @@ def _foreign(folder: Path) -> tuple[list[str], list[str], dict[str, Any] | None]
     """(entries ropefem did not write, folders holding none of ropefem's files, marker)."""
     marker = read_marker(folder)
     owned = _owned(folder, marker)
-    files, dirs = _walk(folder)
+    files, dirs = walk(folder)
     foreign = [f for f in files if f not in owned]
     keep_dirs = [d for d in dirs if not any(o.startswith(d + "/") for o in owned)]
     return foreign, keep_dirs, marker
@@ -356,7 +263,7 @@ def claim_output(
 @contextmanager
 def _folder_lock(final: Path, option: str) -> Iterator[None]:
     """Exclusive, non-blocking lock of ``final`` (a lock file beside it, removed afterwards)."""
-    path = final.parent / f".{final.name}{_LOCK_TAG}"
+    path = final.parent / f".{final.name}{LOCK_TAG}"
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
         try:
@@ -390,7 +297,7 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
 
 def _new_staging(final: Path) -> Path:
     make_dir(final.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{_TMP_TAG}", dir=final.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{TMP_TAG}", dir=final.parent))
     private_tempdir_mode(tmp)
     (tmp / STAGING_FLAG).touch()
     return tmp
@@ -399,7 +306,7 @@ def _new_staging(final: Path) -> Path:
 def _write_marker(tmp: Path, claim: OutputClaim, info: dict[str, Any]) -> None:
     from . import __version__
 
-    files, _ = _walk(tmp)
+    files, _ = walk(tmp)
     listed = {
         f: [*_stamp(tmp / f), int((tmp / f).lstat().st_nlink > 1)] for f in files if f not in (STAGING_FLAG, MARKER)
     }
@@ -442,20 +349,20 @@ def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[
             ) from None
 
 
-def _discard(old: Path, final: Path) -> list[str]:
+def discard(old: Path, final: Path) -> list[str]:
     """Remove what ropefem wrote in ``old`` (a replaced or abandoned folder); returns what is
     left (files that are neither ropefem's nor kept in ``final``) - those stay where they are."""
     if (old / STAGING_FLAG).exists():  # never published, holds only ropefem's files
         shutil.rmtree(old, ignore_errors=True)
         return []
     owned = _owned(old, read_marker(old))
-    files, dirs = _walk(old)
+    files, dirs = walk(old)
     left = []
     for rel in files:
         if rel == MARKER:
             continue
         path = old / rel
-        if rel in owned or _same_inode(path, final / rel):
+        if rel in owned or same_inode(path, final / rel):
             path.unlink()
             fault_point("publish:removing-old")
         else:
@@ -474,14 +381,6 @@ def _discard(old: Path, final: Path) -> list[str]:
     return left
 
 
-def _same_inode(a: Path, b: Path) -> bool:
-    try:
-        sa, sb = a.lstat(), b.lstat()
-    except OSError:
-        return False
-    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
-
-
 def recover(final: Path) -> None:
     """Finish or roll back an interrupted publish of ``final`` and drop abandoned staging folders.
 
@@ -492,35 +391,17 @@ def recover(final: Path) -> None:
     parent = final.parent
     if not parent.is_dir():
         return
-    olds = sorted(parent.glob(f".{final.name}{_OLD_TAG}*"))
+    olds = sorted(parent.glob(f".{final.name}{OLD_TAG}*"))
     if not (final.exists() or final.is_symlink()) and olds:
         os.rename(olds[-1], final)
         olds = olds[:-1]
-    for p in [*olds, *parent.glob(f".{final.name}{_TMP_TAG}*")]:
+    for p in [*olds, *parent.glob(f".{final.name}{TMP_TAG}*")]:
         if (
             p.is_dir()
             and not p.is_symlink()
             and (read_marker(p) is not None or (p / STAGING_FLAG).exists() or not any(p.iterdir()))
         ):
-            _discard(p, final)
-
-
-def _swap(tmp: Path, final: Path) -> Path | None:
-    """Put ``tmp`` at ``final``; returns where the old folder now is (None if there was none)."""
-    if not final.exists():
-        _move_new(tmp, final)
-        return None
-    fault_point("publish:before-exchange")
-    if _renameat2(tmp, final, _RENAME_EXCHANGE):
-        fault_point("publish:after-exchange")
-        return tmp
-    old = Path(tempfile.mkdtemp(prefix=f".{final.name}{_OLD_TAG}", dir=final.parent))
-    os.rmdir(old)
-    os.rename(final, old)
-    fault_point("publish:between-renames")
-    os.rename(tmp, final)
-    fault_point("publish:after-exchange")
-    return old
+            discard(p, final)
 
 
 @contextmanager
@@ -546,18 +427,18 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
             (tmp / STAGING_FLAG).unlink()
             if keep or keep_dirs:
                 _link_kept(final, tmp, keep, keep_dirs, claim.option)
-            old = _swap(tmp, final)
+            old = swap(tmp, final)
             if keep:
                 status(f"{final}: kept {len(keep)} file(s) ropefem did not write ({_describe(keep)})")
             if old is not None:
-                left = _discard(old, final)
+                left = discard(old, final)
                 if left:
                     status(f"kept {len(left)} file(s) that appeared in {final} while it was written, in {old}")
         finally:
             if tmp.exists() and (tmp / STAGING_FLAG).exists():
                 shutil.rmtree(tmp, ignore_errors=True)
             elif tmp.exists():
-                _discard(tmp, final)
+                discard(tmp, final)
 
 
 def recover_leftovers(parent: Path) -> None:
@@ -566,7 +447,7 @@ def recover_leftovers(parent: Path) -> None:
         return
     names = set()
     for p in parent.iterdir():
-        for tag in (_TMP_TAG, _OLD_TAG):
+        for tag in (TMP_TAG, OLD_TAG):
             if p.name.startswith(".") and tag in p.name:
                 names.add(p.name[1 : p.name.index(tag)])
     for name in sorted(names):
@@ -591,7 +472,7 @@ def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool
             "a new or empty folder, or one a batch wrote; --overwrite writes beside the other files and keeps them",
             f"holds the output of 'ropefem {marker.get('command')}'",
         )
-    files = [f for f in (_walk(final)[0] if final.is_dir() else []) if f != BATCH_LOCK]
+    files = [f for f in (walk(final)[0] if final.is_dir() else []) if f != BATCH_LOCK]
     if files and not overwrite:
         raise CaseError(
             "--out",
@@ -606,123 +487,3 @@ def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool
             final / MARKER, {"tool": "ropefem", "command": "batch", "batch": batch, "files": {}, "kept": sorted(files)}
         )
     return final
-
-
-def remove_owned(root: Path) -> list[str]:
-    """Remove what ropefem wrote below ``root``: every output folder by its marker (a batch
-    folder by its layout, its cases by theirs); returns the paths left (not ropefem's)."""
-    left: list[str] = []
-    if not root.is_dir() or root.is_symlink():
-        return [str(root)] if root.exists() else []
-    marker = read_marker(root)
-    if marker is not None and marker.get("command") == "batch":
-        for name in (BATCH_LOCK, "manifest.jsonl", "batch.json", "summary.csv"):
-            (root / name).unlink(missing_ok=True)
-        for sub, pattern in (("plots", "*.png"), (".accounting", "*.json")):
-            for f in (root / sub).glob(pattern):
-                f.unlink()
-            _rmdir(root / sub)
-        recover_leftovers(root / "cases")
-        for case in sorted((root / "cases").glob("*")) if (root / "cases").is_dir() else []:
-            left += remove_owned(case)
-        _rmdir(root / "cases")
-        (root / MARKER).unlink(missing_ok=True)
-    elif marker is not None:
-        left += [str(root / f) for f in _discard(root, root / ".ropefem-nothing")]
-        (root / MARKER).unlink(missing_ok=True)
-    else:
-        recover_leftovers(root)
-        for child in sorted(root.iterdir()):
-            if child.is_dir() and not child.is_symlink() and (read_marker(child) or child.name.endswith(_LOCK_TAG)):
-                left += remove_owned(child)
-            elif not child.name.endswith(_LOCK_TAG):
-                left.append(str(child))
-    _rmdir(root)
-    return left
-
-
-def _rmdir(path: Path) -> None:
-    try:
-        path.rmdir()
-    except OSError:
-        pass
-
-
-# ----------------------------------------------------------------------------- cache entries
-
-
-@contextmanager
-def file_lock(path: Path) -> Iterator[None]:
-    """Exclusive advisory lock (``flock``) on ``path`` (kept in the cache); blocks until free."""
-    make_dir(path.parent)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        os.close(fd)
-
-
-def publish_dir(staging: Path, final: Path) -> Path:
-    """Put the finished folder ``staging`` at ``final`` atomically; the folder it replaces (a
-    cache entry: ropefem's alone) is removed."""
-    old = _swap(staging, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    return final
-
-
-@contextmanager
-def staged(final: Path) -> Iterator[Path]:
-    """Yield a temporary folder beside ``final`` (a cache entry); publish it on success.
-
-    Call it holding the entry's :func:`file_lock`: staging folders of the same entry that a
-    killed process left behind are removed first.
-    """
-    make_dir(final.parent)
-    for left in final.parent.glob(f".{final.name}{_TMP_TAG}*"):
-        shutil.rmtree(left, ignore_errors=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{_TMP_TAG}", dir=final.parent))
-    private_tempdir_mode(tmp)
-    try:
-        yield tmp
-        publish_dir(tmp, final)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-
-
-def link_tree(src: Path, dst: Path) -> None:
-    """Copy ``src`` into ``dst`` with hard links where possible (cached files are never modified
-    in place - every writer replaces them atomically - so sharing inodes is safe)."""
-    make_dir(dst)
-    for item in sorted(src.iterdir()):
-        target = dst / item.name
-        if item.is_dir():
-            link_tree(item, target)
-            continue
-        try:
-            os.link(item, target)
-        except OSError:
-            shutil.copy2(item, target)
-
-
-def refuse_special(path: Path, key: str, value: Any) -> None:
-    """:class:`CaseError` unless ``path`` is a regular file this process can read."""
-    allowed = "a readable regular file (a relative path starts at the case file's folder)"
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise CaseError(key, value, allowed, "no such file") from None
-    except OSError as exc:
-        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise CaseError(key, value, allowed, "is a folder")
-    if not stat.S_ISREG(st.st_mode):
-        raise CaseError(key, value, allowed, "not a regular file (a device, pipe or socket)")
-    try:
-        with open(path, "rb") as fh:
-            fh.read(1)
-    except OSError as exc:
-        raise CaseError(key, value, allowed, f"cannot be read ({exc.strerror})") from None

@@ -48,8 +48,10 @@ from geometry.spec import GEOMETRY_VERSION
 from ropefem.fem.spec import require_load
 
 from . import __version__
-from .cache import check_entry, checked_cache, content_hash, default_cache_dir, seal
-from .folders import OutputClaim, claim_output, file_lock, link_tree, output_folder, refuse_special, staged
+from .cache import check_entry, checked_cache, content_hash, default_cache_dir, link_tree, seal, staged
+from .case import check_input_file
+from .folders import OutputClaim, claim_output, output_folder
+from .fsops import file_lock
 from .io import write_json
 from .progress import stage as stage_timer
 from .progress import status
@@ -380,7 +382,7 @@ def _input_path(case: dict[str, Any], key: str) -> Path:
     value = case["duty_cycle"][key]
     rel = Path(value)
     path = (rel if rel.is_absolute() else Path(case["_path"]).parent / rel).resolve()
-    refuse_special(path, f"duty_cycle.{key}", value)
+    check_input_file(path, f"duty_cycle.{key}", value)
     return path
 
 

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from geometry.spec import strand_metallic_area
 from ropefem.case import strand_case_spec
-from ropefem.fatigue.similitude import similitude, strand_metallic_area
+from ropefem.fatigue.similitude import similitude
 from ropefem.fatigue.spec import check, rope_properties
 from ropefem.schema import CaseError, validate
 

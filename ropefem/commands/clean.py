@@ -16,8 +16,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cache import CACHE_MARKER, remove_cache
-    from ..folders import refused_place, remove_owned
+    from ..cache import CACHE_MARKER
+    from ..clean import remove_cache, remove_owned
+    from ..folders import refused_place
     from ..schema import CaseError
 
     left: list[str] = []

@@ -26,12 +26,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _history(case: dict[str, Any], loads: str | None, show: bool) -> Any:
-    from ropefem.folders import refuse_special
+    from ropefem.case import check_input_file
     from ropefem.pipeline import _read_loads_csv, load_source
     from ropefem.schema import CaseError
 
     if loads:
-        refuse_special(Path(loads), "--loads", loads)
+        check_input_file(Path(loads), "--loads", loads)
         return _read_loads_csv(Path(loads).resolve())
     source = load_source(case)  # paths resolved and checked, the machine case validated
     if source is None:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from geometry.spec import strand_wire_diameters
 from ropefem.flags import flag_text
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import progress as _bar
@@ -22,7 +23,7 @@ from . import feyrer as fey
 from .counting import Cycles, count_cycles
 from .paris import effective_ranges, equivalent_range_sum, paris_blocks
 from .sif import A_OVER_D_MAX, critical_depth, get_crack_solution, stress_intensity
-from .similitude import similitude, strand_wire_diameters
+from .similitude import similitude
 from .sn import get_sn_curve, get_tn_curve, miner_damage, safety_factor
 from .transfer import StressTransfer, model_tension_history
 

@@ -10,25 +10,17 @@ force, which this module refuses (a one-line :class:`~ropefem.schema.CaseError`)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from geometry.spec import strand_metallic_area
 from ropefem.schema import CaseError
 
 from .spec import rope_properties
 
-__all__ = ["Similitude", "similitude", "strand_wire_diameters", "strand_metallic_area"]
-
-
-def strand_wire_diameters(strand: dict[str, Any]) -> np.ndarray:
-    """Wire diameters (m) in FE body order: core, then layer by layer, index ascending."""
-    d = [strand["core_diameter_m"]]
-    for layer in strand["layers"]:
-        d += [layer["wire_diameter_m"]] * layer["n_wires"]
-    return np.asarray(d, dtype=float)
+__all__ = ["Similitude", "similitude"]
 
 
 def strand_wire_layers(strand: dict[str, Any]) -> np.ndarray:
@@ -37,11 +29,6 @@ def strand_wire_layers(strand: dict[str, Any]) -> np.ndarray:
     for i, layer in enumerate(strand["layers"], start=1):
         out += [i] * layer["n_wires"]
     return np.asarray(out, dtype=int)
-
-
-def strand_metallic_area(strand: dict[str, Any]) -> float:
-    """Sum of the wire cross-sections (m^2), the standard definition of metallic area."""
-    return float(np.sum(math.pi / 4 * strand_wire_diameters(strand) ** 2))
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from geometry.spec import strand_metallic_area
 from ropefem.schema import CaseError, Int, Num, Section, Str
 
 #: names of the pluggable choices; the registries live in the modules named in the comments
@@ -208,8 +209,6 @@ def check(case: dict[str, Any]) -> None:
     if strand and force is not None:
         # A static load beyond the strand's aggregate wire breaking force has no linear-elastic
         # answer; refuse it here rather than print a meaningless stress (the seed's 1,375 kN case).
-        from .similitude import strand_metallic_area
-
         breaking = strand_metallic_area(strand) * case["material"]["tensile_strength_Pa"]
         if force > breaking:
             raise CaseError(

@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import _kernels as _k
+from .topology import facet_edges
 
 __all__ = [
     "ElasticityPattern",
@@ -555,9 +556,7 @@ def facet_load_vector(basis, facets, traction_Pa) -> np.ndarray:
         where, w = ft.ravel(), np.tile(area / 3.0, 3)
         dofs = np.asarray(basis.nodal_dofs)
     elif deg == 2:
-        from .solvers import _facet_edges
-
-        where, w = _facet_edges(m, f), np.tile(area / 3.0, 3)
+        where, w = facet_edges(m, f), np.tile(area / 3.0, 3)
         dofs = np.asarray(basis.edge_dofs)
     else:
         raise ValueError("facet_load_vector supports P1 and P2 bases")

@@ -38,6 +38,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import _kernels as _k
+from .topology import facet_edges
 
 __all__ = [
     "SolverError",
@@ -149,25 +150,8 @@ def facet_dofs(basis, facets) -> np.ndarray:
     parts = [np.asarray(basis.nodal_dofs)[:, np.unique(ft)].ravel()]
     ed = np.asarray(basis.edge_dofs)
     if ed.size:
-        parts.append(ed[:, np.unique(_facet_edges(m, f))].ravel())
+        parts.append(ed[:, np.unique(facet_edges(m, f))].ravel())
     return np.unique(np.concatenate(parts))
-
-
-def _facet_edges(m, f: np.ndarray) -> np.ndarray:
-    """Edge indices of the sides of the boundary facets ``f`` of a tet mesh, found in the sorted
-    edge list instead of building scikit-fem's ``f2e`` table for all facets (1 s at 0.2 M tets)."""
-    ed = m.edges  # (2, nedges), sorted by (min vertex, max vertex) in scikit-fem 12
-    nv = np.int64(m.p.shape[1])
-    key = ed[0].astype(np.int64) * nv + ed[1]
-    if not (np.all(ed[0] < ed[1]) and np.all(key[1:] > key[:-1])):  # not the layout relied on
-        return np.asarray(m.f2e)[:, f].ravel()
-    ft = m.facets[:, f]
-    a = np.sort(np.stack([ft[[0, 0, 1]], ft[[1, 2, 2]]]), axis=0).reshape(2, -1).astype(np.int64)
-    q = a[0] * nv + a[1]
-    i = np.searchsorted(key, q)
-    if not np.array_equal(key[np.minimum(i, key.size - 1)], q):
-        raise ValueError("facet side not found among the mesh edges")
-    return i
 
 
 def node_dofs(dofs: np.ndarray) -> np.ndarray:
