@@ -81,10 +81,10 @@ def test_solution_cache_keys(monkeypatch):
     other_geom["strand"]["layers"][0]["lay_length_m"] = 0.07
     assert mesh_key(case) == mesh_key(other_load) != mesh_key(other_geom)
     # a new version of the meshing code gives new mesh and solution keys (no stale cached solutions)
-    import ropefem.pipeline
+    import ropefem.pipeline.keys
 
     before = (mesh_key(case), solution_key(case, 1000.0))
-    monkeypatch.setattr(ropefem.pipeline, "GEOMETRY_VERSION", "test-next")
+    monkeypatch.setattr(ropefem.pipeline.keys, "GEOMETRY_VERSION", "test-next")
     assert mesh_key(case) != before[0] and solution_key(case, 1000.0) != before[1]
     assert solution_key(case, None) != solution_key(other_load, None)
     assert solution_key(case, 2000.0) == solution_key(other_load, None)
