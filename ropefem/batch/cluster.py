@@ -11,7 +11,7 @@ from ..schema import CaseError
 #: malloc setting of the local workers (and of the benchmark's serial run): transparent huge
 #: pages for glibc's heap.  SuperLU allocates its factors with malloc on every Newton step; with
 #: 4 KiB pages that is ~2.1e5 page faults per 1x6 P1 case, with THP ~9e3, and the case takes
-#: 10-20 % less CPU (measured, docs/pipeline.md).  glibc >= 2.35; older ones ignore it.
+#: 10-20 % less CPU (measured, docs/benchmarks.md).  glibc >= 2.35; older ones ignore it.
 MALLOC_TUNABLE = "glibc.malloc.hugetlb=1"
 
 

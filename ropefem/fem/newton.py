@@ -192,7 +192,7 @@ def solve_contact(
     first steps, e.g. (0.1, 0.3): step k solves with ``penalty_path[k-1]`` x the penalty, later
     steps with the penalty itself. A softer penalty lets the oversized touching set open and the
     zones settle in fewer steps; convergence is only judged at the full penalty, so the answer is
-    the same (measured on the 1.14 M-DOF 1x36: 11 steps instead of 13, docs/fem-contact.md).
+    the same (measured on the 1.14 M-DOF 1x36: 11 steps instead of 13, docs/benchmarks.md).
 
     ``first_contact_fraction``: a pair none of whose points has been active in this solve takes,
     when it starts to penetrate, only the points whose penetration is at least this fraction of

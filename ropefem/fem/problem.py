@@ -836,7 +836,7 @@ def _prepare_problem(case: dict[str, Any], mesh: Any, say: Callable[..., Any], T
 
         solver = ContactAMGSolver(node_body=node_bodies(skm.t, body_elem, skm.p.shape[1]), **opts)
         # penalty x 0.1, x 0.3 in the first two steps of a cold solve: 11 instead of 13 Newton steps
-        # on the 1.14 M-DOF 1x36, same answer (docs/fem-contact.md, "Newton iteration count")
+        # on the 1.14 M-DOF 1x36, same answer (docs/benchmarks.md, "Contact solver at scale")
         newton_kw = {"loose_rtol": 1e-4, "bordered": True, "penalty_path": (0.1, 0.3)}
     else:
         solver = get_solver(sv["linear_solver"], **opts)

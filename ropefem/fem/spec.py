@@ -88,7 +88,7 @@ SOLVER = Section(
 
 
 #: peak memory of a whole run per DOF on the iterative (AMG) path: make case-1x36, 1,137,102 P2 DOFs,
-#: 6.50 GB peak (docs/fem-contact.md) = 5.7 kB/DOF, rounded up
+#: 6.50 GB peak (docs/benchmarks.md, "Load sweep") = 5.7 kB/DOF, rounded up
 BYTES_PER_DOF = 6000.0
 
 
