@@ -47,6 +47,7 @@ __all__ = [
     "MARKER",
     "LOCK_TAG",
     "discard",
+    "drop_stale_lock",
     "BATCH_LOCK",
     "OutputClaim",
     "BusyError",
@@ -292,6 +293,28 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
             os.close(fd)
 
 
+def drop_stale_lock(path: Path) -> bool:
+    """Remove the folder lock file ``path`` if no process holds it (a killed writer's); True if removed."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_NOFOLLOW)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return False
+    try:
+        if os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino:
+            os.unlink(path)
+            return True
+        return False
+    except FileNotFoundError:
+        return False
+    finally:
+        os.close(fd)
+
+
 # ----------------------------------------------------------------------------- publishing
 
 
@@ -447,6 +470,9 @@ def recover_leftovers(parent: Path) -> None:
         return
     names = set()
     for p in parent.iterdir():
+        if p.name.startswith(".") and p.name.endswith(LOCK_TAG) and p.is_file():
+            drop_stale_lock(p)
+            continue
         for tag in (TMP_TAG, OLD_TAG):
             if p.name.startswith(".") and tag in p.name:
                 names.add(p.name[1 : p.name.index(tag)])

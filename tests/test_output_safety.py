@@ -472,3 +472,17 @@ def test_clean_removes_only_what_ropefem_wrote(fakes, tmp_path, monkeypatch):
         "results/a/mine.csv",
         "results/notes.txt",
     ], left
+
+
+def test_a_killed_writers_lock_file_is_dropped_but_a_held_one_is_not(tmp_path):
+    import fcntl
+
+    from ropefem.folders import LOCK_TAG, recover_leftovers
+
+    stale, held = tmp_path / f".a{LOCK_TAG}", tmp_path / f".b{LOCK_TAG}"
+    stale.write_text("")
+    held.write_text("")
+    with open(held) as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        recover_leftovers(tmp_path)
+        assert not stale.exists() and held.exists()
