@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .folders import check_free_space, refused_place
+from .folders import CACHE_MARKER, check_free_space, refused_place
 from .fsops import TMP_TAG, make_dir, private_tempdir_mode, swap
 from .io import write_json
 from .schema import CaseError
@@ -42,8 +42,6 @@ __all__ = [
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
 CACHE_VERSION = "2"  # 2: Newton first-contact rule (same answers, other iteration histories)
 
-#: marker of a cache folder
-CACHE_MARKER = ".ropefem-cache.json"
 #: per entry: {"files": {name: {"size": bytes, "sha256": hex}}}
 ENTRY_SEAL = ".ropefem-entry.json"
 #: the folders a ropefem cache holds (an older cache without a marker is recognised by them)

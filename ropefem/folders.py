@@ -49,9 +49,11 @@ __all__ = [
     "discard",
     "drop_stale_lock",
     "BATCH_LOCK",
+    "CACHE_MARKER",
     "OutputClaim",
     "BusyError",
     "claim_output",
+    "check_apart",
     "output_folder",
     "recover",
     "recover_leftovers",
@@ -69,6 +71,8 @@ STAGING_FLAG = ".ropefem-staging"
 LOCK_TAG = ".ropefem-lock"
 #: lock file of a batch, inside its folder
 BATCH_LOCK = ".batch.lock"
+#: marker of a cache folder (ropefem.cache): never an output folder
+CACHE_MARKER = ".ropefem-cache.json"
 
 
 class BusyError(CaseError):
@@ -192,6 +196,13 @@ def _checked_path(folder: str | os.PathLike, option: str) -> Path:
         )
     if final.exists() and not final.is_dir():
         raise CaseError(option, str(folder), _ALLOWED, "exists and is not a folder")
+    if (final / CACHE_MARKER).exists():
+        raise CaseError(
+            option,
+            str(folder),
+            "a folder that is not ropefem's cache (choose another --out)",
+            "is a ropefem cache folder",
+        )
     return final
 
 
@@ -217,6 +228,19 @@ def check_free_space(final: Path, option: str, shown: Any) -> None:
             str(shown),
             f"a folder on a device with at least {need / 2**20:.0f} MiB free ($ROPEFEM_MIN_FREE_BYTES)",
             f"only {free / 2**20:.2f} MiB free on its device:",
+        )
+
+
+def check_apart(out: Path, cache: Path) -> None:
+    """:class:`CaseError` when the output folder and the cache folder overlap (one inside the other):
+    publishing the output would move the cache, and cleaning one would touch the other."""
+    out, cache = out.resolve(), cache.resolve()
+    if out == cache or cache.is_relative_to(out) or out.is_relative_to(cache):
+        raise CaseError(
+            "--cache",
+            str(cache),
+            f"a folder outside the output folder {out} (and not holding it)",
+            "overlaps the output folder:",
         )
 
 

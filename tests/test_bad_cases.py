@@ -13,7 +13,7 @@ Each file in ``tests/data/bad_cases/`` starts with comment lines that say how to
 * ``# args: ...`` (optional) - more arguments (``{home}``, ``{cwd}`` replaced);
 * ``# setup: WHAT`` (optional) - ``user-files`` / ``user-files-clash`` (the output folder exists
   and holds the user's files), ``out-file``, ``out-symlink``, ``fifo`` (a named pipe ``fifo``
-  beside the case);
+  beside the case), ``cache-at-out`` (the output folder is a ropefem cache);
 * ``# env: KEY=VALUE`` (optional) - an environment variable for the run.
 
 Every file runs in a sandbox: ``tests/data`` is copied to ``sandbox/home/data`` (the corpus
@@ -85,6 +85,9 @@ def _prepare(path: Path, tmp_path: Path, monkeypatch) -> tuple[Path, list[str], 
         out.symlink_to(proj / "elsewhere")
     elif setup == "fifo":
         os.mkfifo(proj / "fifo")
+    elif setup == "cache-at-out":
+        out.mkdir()
+        (out / ".ropefem-cache.json").write_text('{"tool": "ropefem", "kind": "cache"}\n')
     cmd = h.get("command", "batch" if path.name.startswith("batch_") else "run")
     argv = [cmd, path.name, "--quiet"]
     where = h.get("out", str(out)).format(**fill)

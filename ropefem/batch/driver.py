@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..folders import BATCH_LOCK, claim_batch_folder, recover_leftovers
+from ..folders import BATCH_LOCK, check_apart, claim_batch_folder, recover_leftovers
 from ..io import write_json
 from ..schema import CaseError
 from .cluster import _client, _close, _task_error
@@ -87,6 +87,7 @@ def run_batch(
         check_stages(case, batch.stages)
     out_root = claim_batch_folder(out_root, batch.name, overwrite=overwrite, create=False)
     cache = checked_cache(cache_dir) if cache_dir is not None else cache_root()
+    check_apart(out_root, cache)
     # connect before writing anything: an unreachable scheduler is one line, no output folder
     pre = case_status(out_root, batch.ids)
     todo = _order(batch, [i for i, cid in enumerate(batch.ids) if pre[cid] != "done"])

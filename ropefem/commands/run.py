@@ -42,7 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from .. import pipeline
     from ..batch import load_case_with
-    from ..folders import claim_output
+    from ..cache import default_cache_dir
+    from ..folders import check_apart, claim_output
     from ..progress import quiet, set_quiet
     from ..report import summary_table
 
@@ -51,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     case = load_case_with(args.case, args.set)
     out = Path(args.out) if args.out else Path("results") / case["name"]
     claim = claim_output(out, "run", overwrite=args.overwrite, writes=pipeline.RUN_WRITES)  # before any work
+    check_apart(claim.path, Path(args.cache or default_cache_dir()))
     try:
         prep = pipeline.prepare(case, args.stages, args.cache, progress=not quiet())
         res = pipeline.run_case(

@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import __version__
 from ..cache import link_tree
-from ..folders import OutputClaim, claim_output, output_folder
+from ..folders import OutputClaim, check_apart, claim_output, output_folder
 from ..io import write_json
 from ..progress import status
 from .artifacts import _cached_mesh, _cached_solution
@@ -155,6 +155,7 @@ def run_case(
     )
     out_dir = claim.path
     cache = _cache(cache_dir)
+    check_apart(out_dir, cache)
     prep = prepared or prepare(case, stages, cache, progress)
     timings: dict[str, Any] = dict(prep.timings)
     n_steps = 5
