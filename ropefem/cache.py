@@ -37,6 +37,11 @@ __all__ = [
     "CACHE_MARKER",
     "ENTRY_SEAL",
     "CACHE_VERSION",
+    "CACHE_LAYOUT",
+    "foreign_entries",
+    "staged",
+    "publish_dir",
+    "link_tree",
 ]
 
 #: Bump when a change to the code alters cached artifacts, so stale ones are not reused.
@@ -85,7 +90,7 @@ def checked_cache(folder: str | os.PathLike, option: str = "--cache", create: bo
         raise CaseError(option, str(folder), allowed, "exists and is not a folder")
     check_free_space(path, option, folder)
     if path.is_dir() and not (path / CACHE_MARKER).is_file():
-        other = sorted(p.name for p in path.iterdir() if p.name not in CACHE_LAYOUT)
+        other = sorted(p.relative_to(path).as_posix() for p in foreign_entries(path))
         if other:
             shown = ", ".join(other[:3]) + (f", ... ({len(other)} in all)" if len(other) > 3 else "")
             raise CaseError(option, str(folder), allowed, f"holds files that are not a ropefem cache ({shown})")
@@ -96,6 +101,33 @@ def checked_cache(folder: str | os.PathLike, option: str = "--cache", create: bo
         write_json(path / CACHE_MARKER, {"tool": "ropefem", "kind": "cache", "version": CACHE_VERSION})
     _checked.add(path)
     return path
+
+
+def _is_entry(p: Path) -> bool:
+    """Whether ``p`` (in a layout folder of a cache) is one of ropefem's: a sealed entry, a staging
+    folder, a lock file in ``locks/``, or a derived-equations folder in ``dynamics/``."""
+    if p.is_symlink():
+        return False
+    kind = p.parent.name
+    if kind == "locks":
+        return p.is_file() and p.name.endswith(".lock")
+    if kind == "dynamics":
+        return p.is_dir() and all(c in "0123456789abcdef" for c in p.name)
+    return p.is_dir() and ((p / ENTRY_SEAL).is_file() or TMP_TAG in p.name)
+
+
+def foreign_entries(folder: Path) -> list[Path]:
+    """What in the cache folder ``folder`` is not the cache's: top-level names outside its layout,
+    and entries of its layout folders that are not cache entries."""
+    out = []
+    for p in folder.iterdir():
+        if p.name == CACHE_MARKER:
+            continue
+        if p.name not in CACHE_LAYOUT or not p.is_dir() or p.is_symlink():
+            out.append(p)
+            continue
+        out += [c for c in p.iterdir() if not _is_entry(c)]
+    return sorted(out)
 
 
 def _digest(path: Path) -> str:
@@ -159,7 +191,7 @@ def staged(final: Path) -> Iterator[Path]:
     killed process left behind are removed first.
     """
     make_dir(final.parent)
-    for left in final.parent.glob(f".{final.name}{TMP_TAG}*"):
+    for left in [p for p in final.parent.iterdir() if p.name.startswith(f".{final.name}{TMP_TAG}")]:
         shutil.rmtree(left, ignore_errors=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}{TMP_TAG}", dir=final.parent))
     private_tempdir_mode(tmp)

@@ -48,6 +48,7 @@ __all__ = [
     "LOCK_TAG",
     "discard",
     "drop_stale_lock",
+    "folder_lock",
     "BATCH_LOCK",
     "CACHE_MARKER",
     "OutputClaim",
@@ -87,6 +88,12 @@ def _stamp(path: Path) -> list[int]:
     return [st.st_size, st.st_mtime_ns]
 
 
+def _listing(path: Path) -> list[int]:
+    """A file's marker entry: size, mtime (ns), and for a hard link of a cached file its inode."""
+    st = path.lstat()
+    return [st.st_size, st.st_mtime_ns, int(st.st_ino) if st.st_nlink > 1 else 0]
+
+
 def read_marker(folder: Path) -> dict[str, Any] | None:
     """The marker of ``folder`` (None when absent or not ropefem's)."""
     path = folder / MARKER
@@ -110,7 +117,10 @@ def _owned(folder: Path, marker: dict[str, Any] | None) -> set[str]:
         try:
             # a file shared with the cache (hard link) is owned by being listed: the cache's seal
             # guards its content, and a damaged cache entry must not block the run that repairs it
-            if _stamp(folder / rel) == list(st[:2]) or (len(st) > 2 and st[2] and (folder / rel).is_file()):
+            now = (folder / rel).lstat()
+            same = [now.st_size, now.st_mtime_ns] == list(st[:2])
+            linked = len(st) > 2 and st[2] and int(now.st_ino) == int(st[2])  # still that cache link
+            if same or linked:
                 owned.add(rel)
         except (OSError, TypeError):
             continue
@@ -196,6 +206,18 @@ def _checked_path(folder: str | os.PathLike, option: str) -> Path:
         )
     if final.exists() and not final.is_dir():
         raise CaseError(option, str(folder), _ALLOWED, "exists and is not a folder")
+    if final.is_dir() and os.path.ismount(final):
+        raise CaseError(
+            option,
+            str(folder),
+            "a folder inside a mounted filesystem, not its mount point",
+            "is a mount point (it cannot be replaced)",
+        )
+    parent = final.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CaseError(option, str(folder), "a folder in a directory you can write", f"cannot write in {parent}")
     if (final / CACHE_MARKER).exists():
         raise CaseError(
             option,
@@ -317,6 +339,13 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
             os.close(fd)
 
 
+@contextmanager
+def folder_lock(final: Path, option: str = "--out") -> Iterator[None]:
+    """The output folder's lock (non-blocking; :class:`BusyError` while another process holds it)."""
+    with _folder_lock(final, option):
+        yield
+
+
 def drop_stale_lock(path: Path) -> bool:
     """Remove the folder lock file ``path`` if no process holds it (a killed writer's); True if removed."""
     try:
@@ -354,9 +383,7 @@ def _write_marker(tmp: Path, claim: OutputClaim, info: dict[str, Any]) -> None:
     from . import __version__
 
     files, _ = walk(tmp)
-    listed = {
-        f: [*_stamp(tmp / f), int((tmp / f).lstat().st_nlink > 1)] for f in files if f not in (STAGING_FLAG, MARKER)
-    }
+    listed = {f: _listing(tmp / f) for f in files if f not in (STAGING_FLAG, MARKER)}
     write_json(
         tmp / MARKER,
         {
@@ -374,7 +401,7 @@ def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[
     """Hard-link the files ``keep`` (ropefem did not write them) from ``final`` into ``tmp``."""
     for d in keep_dirs:
         (tmp / d).mkdir(parents=True, exist_ok=True)
-        shutil.copystat(final / d, tmp / d, follow_symlinks=False)
+        _copy_owner_and_mode(final / d, tmp / d)
     for rel in keep:
         dst = tmp / rel
         if dst.exists() or dst.is_symlink():
@@ -394,6 +421,14 @@ def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[
                 "a folder on a filesystem with hard links, or a new folder",
                 f"cannot keep {rel} beside the new output ({exc.strerror})",
             ) from None
+
+
+def _copy_owner_and_mode(src: Path, dst: Path) -> None:
+    """Give the folder ``dst`` the mode and times of ``src``, and its owner when running as root."""
+    shutil.copystat(src, dst, follow_symlinks=False)
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        st = src.lstat()
+        os.chown(dst, st.st_uid, st.st_gid, follow_symlinks=False)
 
 
 def discard(old: Path, final: Path) -> list[str]:
@@ -438,11 +473,11 @@ def recover(final: Path) -> None:
     parent = final.parent
     if not parent.is_dir():
         return
-    olds = sorted(parent.glob(f".{final.name}{OLD_TAG}*"))
+    olds = sorted(p for p in parent.iterdir() if p.name.startswith(f".{final.name}{OLD_TAG}"))
     if not (final.exists() or final.is_symlink()) and olds:
         os.rename(olds[-1], final)
         olds = olds[:-1]
-    for p in [*olds, *parent.glob(f".{final.name}{TMP_TAG}*")]:
+    for p in [*olds, *(p for p in parent.iterdir() if p.name.startswith(f".{final.name}{TMP_TAG}"))]:
         if (
             p.is_dir()
             and not p.is_symlink()
@@ -463,7 +498,7 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
     make_dir(final.parent)
     with _folder_lock(final, claim.option):
         recover(final)
-        if final.exists():  # check again under the lock: another process may have written it
+        if final.exists() or final.is_symlink():  # check again under the lock: another process may have written it
             claim = claim_output(final, claim.command, overwrite=claim.overwrite, option=claim.option)
         tmp = _new_staging(final)
         try:
@@ -474,7 +509,17 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
             (tmp / STAGING_FLAG).unlink()
             if keep or keep_dirs:
                 _link_kept(final, tmp, keep, keep_dirs, claim.option)
-            old = swap(tmp, final)
+            if final.is_dir():  # the folder keeps its mode (and, for root, its owner)
+                _copy_owner_and_mode(final, tmp)
+            try:
+                old = swap(tmp, final)
+            except FileExistsError:
+                raise CaseError(
+                    claim.option,
+                    str(final),
+                    "a folder nothing else creates while ropefem writes it",
+                    "appeared while the output was published",
+                ) from None
             if keep:
                 status(f"{final}: kept {len(keep)} file(s) ropefem did not write ({_describe(keep)})")
             if old is not None:
@@ -501,7 +546,11 @@ def recover_leftovers(parent: Path) -> None:
             if p.name.startswith(".") and tag in p.name:
                 names.add(p.name[1 : p.name.index(tag)])
     for name in sorted(names):
-        recover(parent / name)
+        try:
+            with _folder_lock(parent / name, "--out"):
+                recover(parent / name)
+        except BusyError:  # a live process is writing it: its staging folder is not a leftover
+            continue
 
 
 def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool = False, create: bool = True) -> Path:
@@ -523,6 +572,16 @@ def claim_batch_folder(folder: str | os.PathLike, batch: str, *, overwrite: bool
             f"holds the output of 'ropefem {marker.get('command')}'",
         )
     files = [f for f in (walk(final)[0] if final.is_dir() else []) if f != BATCH_LOCK]
+    places = ("cases", "manifest.jsonl", "batch.json", "summary.csv", "plots", ".accounting", MARKER)
+    clash = [f for f in files if f.split("/", 1)[0] in places]
+    if clash:
+        raise CaseError(
+            "--out",
+            str(folder),
+            f"a folder without files of its own where a batch writes ({', '.join(places[:-1])}); "
+            "move them or choose another folder",
+            f"holds files ropefem did not write in a batch's places ({_describe(clash)})",
+        )
     if files and not overwrite:
         raise CaseError(
             "--out",

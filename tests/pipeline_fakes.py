@@ -112,7 +112,7 @@ class FakeMesh:
 
 def build_mesh(case: dict, cache_dir: Path | None = None, progress: bool = True) -> FakeMesh:
     """Caches like the geometry stage: ``<cache_dir>/meshes/<key>/``; a build is logged."""
-    from ropefem.cache import content_hash
+    from ropefem.cache import content_hash, seal
 
     folder = (
         Path(cache_dir or ".")
@@ -126,6 +126,7 @@ def build_mesh(case: dict, cache_dir: Path | None = None, progress: bool = True)
                 fh.write(f"{os.getpid()}\n")
         time.sleep(0.3)  # long enough for a second worker to come asking for the same mesh
         FakeMesh(case, cache_dir).write(folder)
+        seal(folder)  # sealed like the geometry stage's entries
     return FakeMesh(case, cache_dir)
 
 

@@ -486,3 +486,85 @@ def test_a_killed_writers_lock_file_is_dropped_but_a_held_one_is_not(tmp_path):
         fcntl.flock(fh, fcntl.LOCK_EX)
         recover_leftovers(tmp_path)
         assert not stale.exists() and held.exists()
+
+
+# ----------------------------------------------------------------------------- review findings
+
+
+def test_a_users_file_in_place_of_a_cache_linked_output_is_kept(fakes, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
+    mine = out / "solve" / "level_00" / "results.json"
+    mine.unlink()
+    mine.write_text('{"my": 1}\n')  # a new file (new inode) at a place the cache linked
+    assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render", "--overwrite"]) == 2
+    assert "solve/level_00/results.json" in _one_line_error(capsys)
+    assert mine.read_text() == '{"my": 1}\n'
+    assert main(["clean", str(out)]) == 0
+    assert mine.read_text() == '{"my": 1}\n'
+
+
+def test_a_folder_with_cache_like_names_is_not_adopted_as_cache(fakes, tmp_path, capsys):
+    data = tmp_path / "data"
+    (data / "meshes").mkdir(parents=True)
+    (data / "loads").mkdir()
+    (data / "meshes" / "bridge.msh").write_text("m")
+    (data / "loads" / "site.csv").write_text("t,F")
+    before = snapshot(data)
+    assert _run(["run", str(TINY), "--out", str(tmp_path / "o"), "--stages", "solve", "--cache", str(data)]) == 2
+    assert _one_line_error(capsys).startswith("--cache: holds files that are not a ropefem cache (loads/site.csv")
+    assert main(["clean", str(data)]) == 0
+    assert snapshot(data) == before
+
+
+def test_batch_overwrite_never_replaces_a_users_file_at_a_batch_place(fakes, tmp_path, capsys):
+    batch = tmp_path / "b.toml"
+    batch.write_text(f'name = "b"\nbase_case = "{TINY}"\nstages = "solve"\n[sweep]\n"load.axial_force_N" = [1.0]\n')
+    out = tmp_path / "bo"
+    (out / "plots").mkdir(parents=True)
+    (out / "summary.csv").write_text("mine")
+    (out / "plots" / "my_figure.png").write_text("png")
+    before = snapshot(out)
+    assert _run(["batch", str(batch), "--out", str(out), "--workers", "0", "--overwrite"]) == 2
+    assert "in a batch's places (plots/my_figure.png, summary.csv)" in _one_line_error(capsys)
+    assert snapshot(out) == before
+
+
+def test_recovery_touches_only_its_own_folder_names(fakes, tmp_path):
+    other = tmp_path / ".ox.ropefem-tmp-abcd"  # another folder's live staging
+    other.mkdir()
+    (other / ".ropefem-staging").touch()
+    assert _run(["run", str(TINY), "--out", str(tmp_path / "o[x]"), "--stages", "solve", "--no-render"]) == 0
+    assert other.is_dir()
+
+
+def test_an_existing_folder_keeps_its_mode(fakes, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir(mode=0o700)
+    os.chmod(out, 0o700)
+    (out / "mine.txt").write_text("x")
+    assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render", "--overwrite"]) == 0
+    assert stat.S_IMODE(out.stat().st_mode) == 0o700
+
+
+def test_clean_leaves_a_folder_being_written(fakes, tmp_path):
+    from ropefem.clean import remove_owned
+    from ropefem.folders import folder_lock
+
+    out = tmp_path / "out"
+    assert _run(["run", str(TINY), "--out", str(out), "--stages", "solve", "--no-render"]) == 0
+    before = snapshot(out)
+    code = f"from ropefem.clean import remove_owned; print(remove_owned(__import__('pathlib').Path({str(out)!r})))"
+    with folder_lock(out):  # held by this process; clean runs in another
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and str(out) in proc.stdout, proc.stderr
+    assert snapshot(out) == before
+    assert remove_owned(out) == [] and not out.exists()
+
+
+def test_mount_point_and_cache_inside_output_refused_before_work(fakes, tmp_path, small_disk, capsys):
+    assert _run(["run", str(TINY), "--out", str(small_disk), "--stages", "solve", "--no-render"]) == 2
+    assert _one_line_error(capsys).startswith("--out: is a mount point")
+    assert _run(["mesh", str(TINY), "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "o" / "cache")]) == 2
+    assert "overlaps the output folder" in _one_line_error(capsys)
+    assert not (tmp_path / "o").exists()

@@ -7,6 +7,7 @@ Writes ``loads.csv`` (the LoadHistory), ``dynamics.json`` (peaks with times, lim
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from . import add_output_arguments
 
@@ -20,14 +21,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ropefem.cache import default_cache_dir
     from ropefem.case import load_machine_case
-    from ropefem.folders import claim_output, output_folder
+    from ropefem.folders import check_apart, claim_output, output_folder
     from ropefem.progress import set_quiet, status
 
     if args.quiet:
         set_quiet(True)
     case = load_machine_case(args.case)  # CaseError -> exit code 2, nothing written
     claim = claim_output(args.out, "dynamics", overwrite=args.overwrite, writes=DYNAMICS_WRITES)
+    check_apart(claim.path, Path(default_cache_dir()))
     from dynamics import simulate
     from dynamics.results import write_outputs
 

@@ -59,9 +59,10 @@ def _simulate() -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ropefem.cache import default_cache_dir
     from ropefem.case import load_case
     from ropefem.fatigue import assess, load_levels
-    from ropefem.folders import claim_output, output_folder
+    from ropefem.folders import check_apart, claim_output, output_folder
     from ropefem.io import write_json
     from ropefem.progress import set_quiet, status
 
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     show = not args.quiet
     case = load_case(args.case)
     claim = claim_output(args.out, "fatigue", overwrite=args.overwrite, writes=FATIGUE_WRITES)
+    check_apart(claim.path, Path(args.cache or default_cache_dir()))
     history = _history(case, args.loads, show)
     levels = load_levels(case, history)  # CaseError here stops before any output
     status(f"fatigue: FE at {len(levels)} model-strand tensions {', '.join(f'{t:.4g}' for t in levels)} N")

@@ -18,14 +18,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..cache import default_cache_dir
     from ..case import load_case
-    from ..folders import claim_output, output_folder
+    from ..folders import check_apart, claim_output, output_folder
     from ..progress import set_quiet
 
     if args.quiet:
         set_quiet(True)
     case = load_case(args.case)  # validates everything (exit 2) before any output
     claim = claim_output(args.out, "mesh", overwrite=args.overwrite, writes=MESH_WRITES)
+    check_apart(claim.path, Path(args.cache or default_cache_dir()))
     from geometry import build_mesh
 
     mesh = build_mesh(case, cache_dir=Path(args.cache) if args.cache else None, progress=not args.quiet)

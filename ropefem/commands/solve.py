@@ -19,9 +19,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ropefem.cache import default_cache_dir
     from ropefem.case import load_case
     from ropefem.fem.spec import require_load
-    from ropefem.folders import claim_output, output_folder
+    from ropefem.folders import check_apart, claim_output, output_folder
     from ropefem.progress import set_quiet, status
     from ropefem.schema import CaseError
 
@@ -32,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise CaseError("--force", args.force, ">= 0 and <= 1e8 (N)", "out of range")
     require_load(case["load"], args.force, also="--force")
     claim = claim_output(args.out, "solve", overwrite=args.overwrite, writes=SOLVE_WRITES)
+    check_apart(claim.path, Path(default_cache_dir()))
     from geometry import build_mesh
     from ropefem.fem import solve_case
     from ropefem.fem.problem import NewtonError

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,6 @@ def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
     if problem != "missing":
         if progress:
             status(f"cache: entry {folder.name} not used ({problem}); rebuilding it")
-        shutil.rmtree(folder, ignore_errors=True)  # a cache entry: ropefem's alone
     return False
 
 
