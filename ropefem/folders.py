@@ -307,6 +307,15 @@ def claim_output(
 # ----------------------------------------------------------------------------- locking
 
 
+def _is_open_file(path: Path, fd: int) -> bool:
+    """Whether ``path`` still names the file open as ``fd`` (a lock file may be removed and made
+    anew by another process between our open and our flock)."""
+    try:
+        return os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+    except FileNotFoundError:
+        return False
+
+
 @contextmanager
 def _folder_lock(final: Path, option: str) -> Iterator[None]:
     """Exclusive, non-blocking lock of ``final`` (a lock file beside it, removed afterwards)."""
@@ -323,11 +332,7 @@ def _folder_lock(final: Path, option: str) -> Iterator[None]:
                 "a folder no other ropefem process is writing",
                 "another ropefem process is writing this folder",
             ) from None
-        try:  # the holder before us may have removed the file after we opened it: lock the new one
-            same = os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            same = False
-        if same:
+        if _is_open_file(path, fd):  # the holder before us may have removed it: then lock the new one
             break
         os.close(fd)
     try:
@@ -358,11 +363,9 @@ def drop_stale_lock(path: Path) -> bool:
         os.close(fd)
         return False
     try:
-        if os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino:
+        if _is_open_file(path, fd):
             os.unlink(path)
             return True
-        return False
-    except FileNotFoundError:
         return False
     finally:
         os.close(fd)
