@@ -29,10 +29,11 @@ def _hertz() -> dict:
 
     from ropefem.fem.assembly import elasticity_matrix
     from ropefem.fem.contact import Surface, assemble_operator, build_pair
-    from ropefem.fem.newton import Controls, solve_contact
+    from ropefem.fem.controls import Controls
+    from ropefem.fem.newton import NewtonOptions, solve_contact
     from ropefem.fem.solvers import get_solver
-    from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
     from ropefem.reference.hertz import line_contact
+    from ropefem.verification.meshes import hertz_boundaries, hertz_cylinders_mesh
 
     R, E, nu, T, b_t, gap = 10e-3, 200e9, 0.3, 0.05e-3, 0.2e-3, 1e-9
     P = np.pi * E / (2 * (1 - nu**2)) * b_t**2 / (4 * R / 2)
@@ -59,7 +60,7 @@ def _hertz() -> dict:
     mode = np.zeros(basis.N)
     mode[d(bd["tflat"], "u^2")] = -1.0
     ctl.add("press", mode, "force", P * T / 2)
-    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=30, rtol=1e-8)
+    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(max_iter=30, rtol=1e-8))
     t4 = time.perf_counter()
     p = op.pressure(res.u)
     x = rows.x[:, 0]
@@ -82,6 +83,7 @@ def _strand(case_path: Path, epd: float | None, out: Path, order: int | None = 2
     from geometry import build_mesh
     from ropefem.case import load_case
     from ropefem.fem import solve_case
+    from ropefem.solution_io import write_solution
 
     case = load_case(case_path)
     if epd:
@@ -98,9 +100,8 @@ def _strand(case_path: Path, epd: float | None, out: Path, order: int | None = 2
     sol = solve_case(case, mesh, progress=True)
     t2 = time.perf_counter()
     c2 = time.process_time()
-    sol.basis = None
-    sol.write(out / f"bench_contact_{case['name']}")
-    r = sol.results
+    write_solution(sol, out / f"bench_contact_{case['name']}", vtu=False)
+    r = sol.results.to_json()
     hist = r.get("newton_history", [])
     return {
         "case": case["name"],

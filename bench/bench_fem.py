@@ -30,6 +30,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
+
+from ropefem.io import write_json, write_text
+
 R_M, L_M, E_PA, NU, F_N = 2.5e-3, 40e-3, 200e9, 0.3, 1e4
 
 #: (order, target DOFs, path, threads); smaller first so that a memory check can stop the
@@ -82,83 +87,14 @@ def _mesh_for(order: int, dofs: int, cache: Path) -> Path:
 
 def _case(order: int, msh: str, path: str) -> dict:
     """One measured solve (runs in a fresh process)."""
-    import numpy as np
-    from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, MeshTet
-
     m = MeshTet.load(msh)
     m = m.with_boundaries({"z0": lambda x: x[2] < 1e-9, "z1": lambda x: x[2] > L_M - 1e-9})
     elem = ElementVector(ElementTetP2() if order == 2 else ElementTetP1())
-    clock = {}
-
-    def tick(name, t0):
-        w, c = time.perf_counter(), time.process_time()
-        clock[name] = (w - t0[0], c - t0[1])
-        return w, c
-
+    clock: dict[str, tuple[float, float]] = {}
     t = (time.perf_counter(), time.process_time())
     traction = F_N / (np.pi * R_M**2)
-    if path == "fast":
-        from ropefem.fem.assembly import ElasticityPattern, dof_only_basis, elasticity_matrix, facet_load_vector
-        from ropefem.fem.solvers import apply_dirichlet, facet_dofs, get_solver, rigid_body_modes
-
-        b = dof_only_basis(m, elem)  # DOF map only: the fast kernels need no quadrature points
-        t = tick("basis", t)
-        pat = ElasticityPattern.from_basis(b)
-        t = tick("pattern", t)
-        K = elasticity_matrix(b, E_PA, NU, pattern=pat)
-        t = tick("matrix", t)
-        f = facet_load_vector(b, "z1", (0.0, 0.0, traction))  # = LinearForm(t.v) on a FacetBasis (tested)
-        D = facet_dofs(b, "z0")
-        Kd, fd = apply_dirichlet(K, f, D, copy=False)
-        del K
-        B = rigid_body_modes(b)
-        B[D] = 0.0
-        t = tick("loads_bcs", t)
-        solver = get_solver("p-multigrid" if order == 2 else "amg-cg", B=B, basis=b, rtol=1e-8)
-        x, info = solver.solve(Kd, fd)
-        # the solver's own setup/solve wall and process-CPU times (solver construction, i.e.
-        # the P2 -> P1 interpolation, is counted in setup)
-        w, c = time.perf_counter(), time.process_time()
-        extra_w = (w - t[0]) - info["setup_s"] - info["solve_s"]
-        extra_c = (c - t[1]) - info["setup_cpu_s"] - info["solve_cpu_s"]
-        clock["setup"] = (info["setup_s"] + extra_w, info["setup_cpu_s"] + extra_c)
-        clock["solve"] = (info["solve_s"], info["solve_cpu_s"])
-        its, N = info["iterations"], b.N
-        threads = info.get("threads", 1)
-        uz = x[facet_dofs(b, "z1")[2::3]]
-        nnz = Kd.nnz
-    else:
-        import pyamg
-        from skfem import condense
-        from skfem.models.elasticity import lame_parameters, linear_elasticity
-
-        b = Basis(m, elem)
-        t = tick("basis", t)
-        K = linear_elasticity(*lame_parameters(E_PA, NU)).assemble(b)
-        t = tick("matrix", t)
-        f = LinearForm(lambda v, w: traction * v[2]).assemble(FacetBasis(m, elem, facets="z1"))
-        D = b.get_dofs("z0").all()
-        A, fI, _, I = condense(K, f, D=D)
-        p = b.doflocs
-        Bm = np.zeros((b.N, 6))
-        Bm[0::3, 0] = Bm[1::3, 1] = Bm[2::3, 2] = 1.0
-        X, Y, Z = p[0], p[1], p[2]
-        Bm[0::3, 3], Bm[1::3, 3] = -Y[0::3], X[1::3]
-        Bm[1::3, 4], Bm[2::3, 4] = -Z[1::3], Y[2::3]
-        Bm[0::3, 5], Bm[2::3, 5] = Z[0::3], -X[2::3]
-        nnz = K.nnz
-        del K
-        t = tick("loads_bcs", t)
-        ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=Bm[I], coarse_solver="splu")
-        t = tick("setup", t)
-        res = []
-        xI = ml.solve(fI, tol=1e-8, accel="cg", residuals=res, maxiter=500)
-        t = tick("solve", t)
-        its, N = len(res) - 1, b.N
-        threads = 1
-        x = np.zeros(b.N)
-        x[I] = xI
-        uz = x[b.get_dofs("z1").all("u^3")]
+    solve = _solve_fast if path == "fast" else _solve_skfem
+    uz, its, N, threads, nnz = solve(m, elem, order, traction, clock, t)
     asm = [sum(clock[k][i] for k in ("basis", "pattern", "matrix", "loads_bcs") if k in clock) for i in (0, 1)]
     tot = [asm[i] + clock["setup"][i] + clock["solve"][i] for i in (0, 1)]
     ref = F_N * L_M / (E_PA * np.pi * R_M**2)
@@ -184,6 +120,81 @@ def _case(order: int, msh: str, path: str) -> dict:
     }
 
 
+def _tick(clock: dict, name: str, t0: tuple[float, float]) -> tuple[float, float]:
+    """Book wall and process-CPU seconds since ``t0`` as phase ``name``; the new start."""
+    w, c = time.perf_counter(), time.process_time()
+    clock[name] = (w - t0[0], c - t0[1])
+    return w, c
+
+
+def _solve_fast(m, elem, order: int, traction: float, clock: dict, t: tuple[float, float]):
+    """ropefem's own kernels and solver; (tip u_z, iterations, DOFs, threads, nnz)."""
+    # imported here, not at the top: each measured process loads only its own path's libraries
+    # (numba kernels here), so that its peak RSS is that path's
+    from ropefem.fem.assembly import ElasticityPattern, dof_only_basis, elasticity_matrix, facet_load_vector
+    from ropefem.fem.solvers import apply_dirichlet, facet_dofs, get_solver, rigid_body_modes
+
+    b = dof_only_basis(m, elem)  # DOF map only: the fast kernels need no quadrature points
+    t = _tick(clock, "basis", t)
+    pat = ElasticityPattern.from_basis(b)
+    t = _tick(clock, "pattern", t)
+    K = elasticity_matrix(b, E_PA, NU, pattern=pat)
+    t = _tick(clock, "matrix", t)
+    f = facet_load_vector(b, "z1", (0.0, 0.0, traction))  # = LinearForm(t.v) on a FacetBasis (tested)
+    D = facet_dofs(b, "z0")
+    Kd, fd = apply_dirichlet(K, f, D, copy=False)
+    del K
+    B = rigid_body_modes(b)
+    B[D] = 0.0
+    t = _tick(clock, "loads_bcs", t)
+    solver = get_solver("p-multigrid" if order == 2 else "amg-cg", B=B, basis=b, rtol=1e-8)
+    x, info = solver.solve(Kd, fd)
+    # the solver's own setup/solve wall and process-CPU times (solver construction, i.e.
+    # the P2 -> P1 interpolation, is counted in setup)
+    w, c = time.perf_counter(), time.process_time()
+    extra_w = (w - t[0]) - info["setup_s"] - info["solve_s"]
+    extra_c = (c - t[1]) - info["setup_cpu_s"] - info["solve_cpu_s"]
+    clock["setup"] = (info["setup_s"] + extra_w, info["setup_cpu_s"] + extra_c)
+    clock["solve"] = (info["solve_s"], info["solve_cpu_s"])
+    uz = x[facet_dofs(b, "z1")[2::3]]
+    return uz, info["iterations"], b.N, info.get("threads", 1), Kd.nnz
+
+
+def _solve_skfem(m, elem, order: int, traction: float, clock: dict, t: tuple[float, float]):
+    """The straightforward skfem + pyamg path; (tip u_z, iterations, DOFs, threads, nnz)."""
+    # imported here: see _solve_fast
+    import pyamg
+    from skfem import condense
+    from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+    b = Basis(m, elem)
+    t = _tick(clock, "basis", t)
+    K = linear_elasticity(*lame_parameters(E_PA, NU)).assemble(b)
+    t = _tick(clock, "matrix", t)
+    f = LinearForm(lambda v, w: traction * v[2]).assemble(FacetBasis(m, elem, facets="z1"))
+    D = b.get_dofs("z0").all()
+    A, fI, _, I = condense(K, f, D=D)
+    p = b.doflocs
+    Bm = np.zeros((b.N, 6))
+    Bm[0::3, 0] = Bm[1::3, 1] = Bm[2::3, 2] = 1.0
+    X, Y, Z = p[0], p[1], p[2]
+    Bm[0::3, 3], Bm[1::3, 3] = -Y[0::3], X[1::3]
+    Bm[1::3, 4], Bm[2::3, 4] = -Z[1::3], Y[2::3]
+    Bm[0::3, 5], Bm[2::3, 5] = Z[0::3], -X[2::3]
+    nnz = K.nnz
+    del K
+    t = _tick(clock, "loads_bcs", t)
+    ml = pyamg.smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=Bm[I], coarse_solver="splu")
+    t = _tick(clock, "setup", t)
+    res: list[float] = []
+    xI = ml.solve(fI, tol=1e-8, accel="cg", residuals=res, maxiter=500)
+    t = _tick(clock, "solve", t)
+    x = np.zeros(b.N)
+    x[I] = xI
+    uz = x[b.get_dofs("z1").all("u^3")]
+    return uz, len(res) - 1, b.N, 1, nnz
+
+
 def _avail_gib() -> float:
     with open("/proc/meminfo") as fh:
         info = {ln.split(":")[0]: float(ln.split()[1]) for ln in fh}
@@ -205,21 +216,57 @@ def _cases_from_env() -> list[tuple[int, int, str, int | None]]:
 
 
 def run(out_dir: Path, cases: list[tuple[int, int, str, int | None]] | None = None, max_gib: float = 8.0) -> dict:
-    from ropefem.io import write_json, write_text
-
     out_dir = Path(out_dir)
     cache = out_dir / "fem_meshes"
     cache.mkdir(parents=True, exist_ok=True)
-    results, skipped = [], []
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    # untimed warm-up on a tiny mesh: numba compiles the kernels once and caches them on disk,
-    # so no timed case pays the compilation (~20 s CPU on a clean checkout)
+    _warm_up(cache, env)
+    results, skipped = _measure(cases or _cases_from_env(), cache, env, max_gib)
+    load = os.getloadavg()
+    summary = {
+        "cases": results,
+        "skipped": skipped,
+        "loadavg_1_5_15": [round(x, 2) for x in load],
+        "cpu_count": os.cpu_count(),
+        "target": "P2 ~1M DOFs >= 30k DOF/s (aim 50k) in <= 12 GiB",
+    }
+    write_json(out_dir / "bench_fem.json", summary)
+    write_text(out_dir / "bench_fem.md", "\n".join(_markdown(results, skipped, load)))
+    return {
+        "cases": [
+            {
+                k: r[k]
+                for k in (
+                    "path",
+                    "order",
+                    "dofs",
+                    "total_wall_s",
+                    "dof_per_s_wall",
+                    "total_cpu_s",
+                    "dof_per_s_cpu",
+                    "peak_rss_GiB",
+                )
+            }
+            for r in results
+        ],
+        "skipped": len(skipped),
+    }
+
+
+def _warm_up(cache: Path, env: dict) -> None:
+    """Untimed solves on a tiny mesh: numba compiles the kernels once and caches them on disk,
+    so no timed case pays the compilation (~20 s CPU on a clean checkout)."""
     tiny = _mesh_for(2, 20_000, cache)
     warm = f"import bench.bench_fem as b; b._case(2, {str(tiny)!r}, 'fast'); b._case(1, {str(tiny)!r}, 'fast')"
     subprocess.run(
         [sys.executable, "-c", warm], capture_output=True, text=True, env=env, cwd=Path(__file__).resolve().parents[1]
     )
-    for order, dofs, path, thr in cases or _cases_from_env():
+
+
+def _measure(cases, cache: Path, env: dict, max_gib: float) -> tuple[list[dict], list[dict]]:
+    """Each case in its own process (clean peak RSS); (results, skipped with the reason)."""
+    results, skipped = [], []
+    for order, dofs, path, thr in cases:
         need = GIB_PER_MDOF[path] * dofs / 1e6 + 0.5
         cenv = dict(env)
         if thr is not None:
@@ -255,15 +302,11 @@ def run(out_dir: Path, cases: list[tuple[int, int, str, int | None]] | None = No
             flush=True,
         )
         results.append(r)
-    load = os.getloadavg()
-    summary = {
-        "cases": results,
-        "skipped": skipped,
-        "loadavg_1_5_15": [round(x, 2) for x in load],
-        "cpu_count": os.cpu_count(),
-        "target": "P2 ~1M DOFs >= 30k DOF/s (aim 50k) in <= 12 GiB",
-    }
-    write_json(out_dir / "bench_fem.json", summary)
+    return results, skipped
+
+
+def _markdown(results: list[dict], skipped: list[dict], load: tuple[float, float, float]) -> list[str]:
+    """The lines of bench_fem.md: totals per case, phases per case, the skipped cases."""
     rows = [
         "| path | P | threads | DOFs | CG its | assembly* wall / CPU (s) | setup wall / CPU (s) "
         "| solve wall / CPU (s) | total wall / CPU (s) | DOF/s wall / CPU | peak RSS (GiB) | u_z/(FL/EA) |",
@@ -312,26 +355,7 @@ def run(out_dir: Path, cases: list[tuple[int, int, str, int | None]] | None = No
     )
     if skipped:
         md += ["Skipped:", ""] + [f"- P{s['order']} {s['dofs']} ({s['path']}): {s['why']}" for s in skipped] + [""]
-    write_text(out_dir / "bench_fem.md", "\n".join(md))
-    return {
-        "cases": [
-            {
-                k: r[k]
-                for k in (
-                    "path",
-                    "order",
-                    "dofs",
-                    "total_wall_s",
-                    "dof_per_s_wall",
-                    "total_cpu_s",
-                    "dof_per_s_cpu",
-                    "peak_rss_GiB",
-                )
-            }
-            for r in results
-        ],
-        "skipped": len(skipped),
-    }
+    return md
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ venv, so the two formulas are repeated in ``_hertz``).
 Meshes: each code on its natural mesh, the same gmsh size field (h_contact within 2b of the
 contact line, growing by 0.25 per unit distance up to 1 mm), ``ROPEFEM_SFEPY_H`` = the contact
 sizes (default b/8, b/16, b/32 = 25, 12.5, 6.25 um):
-* ropefem: linear tetrahedra (``ropefem.fem.testing.hertz_cylinders_mesh``), Gauss-point-to-
+* ropefem: linear tetrahedra (``ropefem.verification.meshes.hertz_cylinders_mesh``), Gauss-point-to-
   surface penalty contact (10 E/h), active-set Newton, SuperLU; P2 at the first size (the mesh
   of tests/test_contact_hertz.py) and P1 at the second (P1 at h/2 has the node spacing of P2 at h).
 * SfePy: quadrilaterals (Blossom recombination) extruded to one layer of 8-node hexahedra
@@ -41,15 +41,14 @@ Set it up with (builds SfePy from source, ~3-10 min):
 
 Run: ``.venv/bin/python -m bench --only sfepy`` (writes ``sfepy_hertz.json`` / ``.md``).
 This module imports only the standard library and numpy at the top: it is also the SfePy-side
-worker (``<sfepy-venv>/bin/python bench/bench_sfepy.py --worker sfepy ...``).
+worker (``<sfepy-venv>/bin/python bench/bench_sfepy.py --worker sfepy ...``); the driver that
+runs the workers and writes the tables is :mod:`bench.sfepy_compare`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -118,9 +117,10 @@ def run_ours(h_fine: float, order: int = 2) -> dict:
 
     from ropefem.fem.assembly import elasticity_matrix
     from ropefem.fem.contact import Surface, assemble_operator, build_pair
-    from ropefem.fem.newton import Controls, solve_contact
+    from ropefem.fem.controls import Controls
+    from ropefem.fem.newton import NewtonOptions, solve_contact
     from ropefem.fem.solvers import get_solver
-    from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
+    from ropefem.verification.meshes import hertz_boundaries, hertz_cylinders_mesh
 
     t = {}
     t0 = time.perf_counter()
@@ -149,7 +149,7 @@ def run_ours(h_fine: float, order: int = 2) -> dict:
     mode[d(bd["tflat"], "u^2")] = -1.0
     ctl.add("press", mode, "displacement", _delta())
     t1 = time.perf_counter()
-    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=30, rtol=1e-8)
+    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(max_iter=30, rtol=1e-8))
     t["newton_s"] = time.perf_counter() - t1
     t["linear_solve_s"] = res.timings["solve_s"]
     P = res.reactions["press"] * 2 / T  # half model -> full line load (N/m)
@@ -261,6 +261,7 @@ def _sfepy_pressure(coors: np.ndarray, u: np.ndarray, quads_top: np.ndarray, qua
 
 
 def run_sfepy(h_fine: float, ls_name: str) -> dict:
+    # SfePy is installed in the SfePy venv only, where this runs as the worker script
     from sfepy.base.base import IndexedStruct
     from sfepy.discrete import Equation, Equations, FieldVariable, Integral, Material, Problem
     from sfepy.discrete.conditions import Conditions, EssentialBC
@@ -284,13 +285,7 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     top = domain.create_region("Top", f"vertices in (y > {R + GAP - tol:.12e})", "facet")
     ends = domain.create_region("Ends", f"vertices in (z < {tol:.3e}) +v vertices in (z > {T - tol:.12e})", "facet")
     sym = domain.create_region("Sym", f"vertices in (x < {tol:.3e})", "facet")
-    # contact facets: vertices on either cylinder surface within 4 b of the contact line
-    r_b = np.hypot(coors[:, 0], coors[:, 1] + R)
-    r_t = np.hypot(coors[:, 0], coors[:, 1] - R - GAP)
-    on = (
-        (np.abs(r_b - R) < 1e-6 * R) & (coors[:, 1] < 0.5 * GAP)
-        | (np.abs(r_t - R) < 1e-6 * R) & (coors[:, 1] > 0.5 * GAP)
-    ) & (coors[:, 0] < 4 * B_TARGET)
+    on = _contact_zone(coors)
     vids = np.nonzero(on)[0]
     gamma = domain.create_region("Contact", "vertex " + ", ".join(map(str, vids)), "facet")
     field = Field.from_args("fu", np.float64, "vector", omega, approx_order=1)
@@ -333,16 +328,8 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
     ts = getattr(nls_status, "time_stats", {}) or {}
     t["linear_solve_s"] = float(ts.get("solve", float("nan")))
     uu = state.get_state_parts()["u"].reshape(-1, 3) if hasattr(state, "get_state_parts") else u().reshape(-1, 3)
-    # line load from the reaction: the elastic nodal forces on the clamped bottom face
-    fvec = _elastic_forces(coors, conn, uu)
-    bot_nodes = np.nonzero(np.abs(coors[:, 1] + R) < tol)[0]
-    P = abs(float(fvec[bot_nodes, 1].sum())) * 2 / T
-    # quads of the contact facets for the post-processing (the curved facets of each body)
-    faces = np.array([[0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
-    qf = conn[:, faces].reshape(-1, 4)
-    on_all = on[qf].all(axis=1)
-    qb = np.repeat(body, 4)
-    x, p, w = _sfepy_pressure(coors, uu, qf[on_all & (qb == 1)], qf[on_all & (qb == 0)], epss)
+    P = _reaction_line_load(coors, conn, uu, tol)
+    x, p, w = _sfepy_pressure(coors, uu, *_contact_quads(conn, body, on), epss)
     out = pressure_summary(x, p, w, P)
     out.update(
         code="sfepy",
@@ -362,6 +349,33 @@ def run_sfepy(h_fine: float, ls_name: str) -> dict:
         newton_residual_N=float(nls_status.err),
     )
     return out
+
+
+def _contact_zone(coors: np.ndarray) -> np.ndarray:
+    """Vertex mask of the contact facets: on either cylinder surface within 4 b of the contact line."""
+    r_b = np.hypot(coors[:, 0], coors[:, 1] + R)
+    r_t = np.hypot(coors[:, 0], coors[:, 1] - R - GAP)
+    return (
+        (np.abs(r_b - R) < 1e-6 * R) & (coors[:, 1] < 0.5 * GAP)
+        | (np.abs(r_t - R) < 1e-6 * R) & (coors[:, 1] > 0.5 * GAP)
+    ) & (coors[:, 0] < 4 * B_TARGET)
+
+
+def _reaction_line_load(coors: np.ndarray, conn: np.ndarray, u: np.ndarray, tol: float) -> float:
+    """Line load P' (N/m, full model) from the reaction: the elastic nodal forces on the clamped
+    bottom face."""
+    fvec = _elastic_forces(coors, conn, u)
+    bot_nodes = np.nonzero(np.abs(coors[:, 1] + R) < tol)[0]
+    return abs(float(fvec[bot_nodes, 1].sum())) * 2 / T
+
+
+def _contact_quads(conn: np.ndarray, body: np.ndarray, on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Quads of the contact facets (the curved facets of each body) for the post-processing: (top, bottom)."""
+    faces = np.array([[0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    qf = conn[:, faces].reshape(-1, 4)
+    on_all = on[qf].all(axis=1)
+    qb = np.repeat(body, 4)
+    return qf[on_all & (qb == 1)], qf[on_all & (qb == 0)]
 
 
 def _elastic_forces(coors: np.ndarray, conn: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -436,145 +450,21 @@ def _worker_main(argv: list[str]) -> None:
     Path(a.json).write_text(json.dumps(out, indent=1, sort_keys=True))
 
 
-def _child(cmd: list[str], json_path: Path, env: dict) -> dict:
-    """Run one worker; wall time, and CPU time and peak RSS of that child alone (``os.wait4``)."""
-    log_path = json_path.with_suffix(".log")
-    json_path.unlink(missing_ok=True)
-    t0 = time.perf_counter()
-    with open(log_path, "w") as log:
-        pr = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
-        _, status, ru = os.wait4(pr.pid, 0)
-    wall = time.perf_counter() - t0
-    code = os.waitstatus_to_exitcode(status)
-    if code != 0 or not json_path.exists():
-        return {"failed": True, "returncode": code, "log_tail": log_path.read_text()[-1500:]}
-    out = json.loads(json_path.read_text())
-    out["process_wall_s"] = round(wall, 2)
-    out["process_cpu_s"] = round(ru.ru_utime + ru.ru_stime, 2)
-    out["peak_rss_MiB"] = round(ru.ru_maxrss / 1024)  # Linux: KiB
-    return out
-
-
 def tables(runs: list[dict]) -> tuple[list[dict], list[str]]:
     """Ratios SfePy / ours and the Markdown tables of the runs (also used to redo the tables
-    from a stored ``sfepy_hertz.json``)."""
-    ok = [r for r in runs if not r.get("failed")]
-    ours = [r for r in ok if r["code"] == "ours"]  # P2 at the first size, P1 at the second
-    lines = [
-        "Two-cylinder Hertz line contact (R = 10 mm, b = 0.2 mm target, plane strain, one element layer). "
-        "Errors vs Hertz at each run's own P'. Wall and CPU seconds of the whole process "
-        "(imports, meshing, solve); shared 2-core machine.",
-        "",
-        "| code | element | linear solver | h contact (um) | DOFs | Newton | P' (N/mm) | b moment | b fit | p0 fit | "
-        "p max | Newton solve (s) | process wall (s) | process CPU (s) | peak RSS (MiB) |",
-        "|" + "---|" * 15,
-    ]
-    for r in runs:
-        if r.get("failed"):
-            lines.append(
-                f"| {r['code']} | — | {r['linear_solver_requested']} | {r['h_contact_m'] * 1e6:.1f} | failed: "
-                f"{r['log_tail'][-200:]!r} |" + " |" * 10
-            )
-            continue
-        lines.append(
-            f"| {r['code']} | {r['element']} | {r['linear_solver']} | {r['h_contact_m'] * 1e6:.2f} | {r['dofs']} | "
-            f"{r['newton_iterations']} | {r['P_N_per_m'] / 1e3:.2f} | {100 * r['err_b_moment']:+.2f} % | "
-            f"{100 * r['err_b_fit']:+.2f} % | {100 * r['err_p0_fit']:+.2f} % | {100 * r['err_p_max']:+.2f} % | "
-            f"{r['timings_s']['newton_s']:.2f} | {r['process_wall_s']:.1f} | {r['process_cpu_s']:.1f} | "
-            f"{r['peak_rss_MiB']} |"
-        )
-    ratios = []
-    for o in ours:
-        for r in ok:
-            if r["code"] == "ours":
-                continue
-            ratios.append(
-                {
-                    "ours": f"{o['element']}, h = {o['h_contact_m'] * 1e6:.2f} um",
-                    "sfepy_h_m": r["h_contact_m"],
-                    "linear_solver": r["linear_solver"],
-                    "time_ratio_sfepy_over_ours_newton": r["timings_s"]["newton_s"] / o["timings_s"]["newton_s"],
-                    "time_ratio_sfepy_over_ours_process_wall": r["process_wall_s"] / o["process_wall_s"],
-                    "time_ratio_sfepy_over_ours_process_cpu": r["process_cpu_s"] / o["process_cpu_s"],
-                    "accuracy_ratio_b_fit": abs(r["err_b_fit"]) / max(abs(o["err_b_fit"]), 1e-12),
-                    "accuracy_ratio_p0_fit": abs(r["err_p0_fit"]) / max(abs(o["err_p0_fit"]), 1e-12),
-                }
-            )
-    if ratios:
-        lines += [
-            "",
-            "Ratios SfePy / ours (time < 1: SfePy faster; |error| ratio < 1: SfePy more accurate):",
-            "",
-            "| ours | SfePy run | time (Newton) | time (process wall) | time (process CPU) "
-            "| abs err b_fit | abs err p0_fit |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for q in ratios:
-            lines.append(
-                f"| {q['ours']} | h = {q['sfepy_h_m'] * 1e6:.2f} um, {q['linear_solver']} | "
-                f"{q['time_ratio_sfepy_over_ours_newton']:.2f} | {q['time_ratio_sfepy_over_ours_process_wall']:.2f} | "
-                f"{q['time_ratio_sfepy_over_ours_process_cpu']:.2f} | "
-                f"{q['accuracy_ratio_b_fit']:.2f} | {q['accuracy_ratio_p0_fit']:.2f} |"
-            )
-    return ratios, lines
+    from a stored ``sfepy_hertz.json``); see :func:`bench.sfepy_compare.tables`."""
+    # imported here, not at the top: this file is also the worker script that the SfePy venv's
+    # Python runs, where neither the bench package nor ropefem can be imported
+    from bench.sfepy_compare import tables
+
+    return tables(runs)
 
 
 def run(out_dir: Path) -> dict:
-    from ropefem.io import write_json, write_text
+    """``make bench`` entry: every solve in its own measured worker process (:mod:`bench.sfepy_compare`)."""
+    from bench.sfepy_compare import run_comparison  # here, not at the top: see tables()
 
-    out = Path(out_dir)
-    venv = Path(os.environ.get("ROPEFEM_SFEPY_VENV", str(Path.home() / ".cache" / "sfepy-venv")))
-    spy = venv / "bin" / "python"
-    if not spy.exists():
-        res = {
-            "skipped": f"SfePy venv not found at {venv} (set ROPEFEM_SFEPY_VENV or create it, see bench/bench_sfepy.py)"
-        }
-        write_json(out / "sfepy_hertz.json", res)
-        return res
-    chk = subprocess.run(
-        [str(spy), "-c", "import sfepy, gmsh; print(sfepy.__version__)"], capture_output=True, text=True
-    )
-    if chk.returncode != 0:
-        res = {"skipped": f"SfePy not importable in {venv}: {chk.stderr.strip()[-300:]}"}
-        write_json(out / "sfepy_hertz.json", res)
-        return res
-    has_pardiso = subprocess.run([str(spy), "-c", "import pypardiso"], capture_output=True).returncode == 0
-    env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
-    hs = [
-        float(x)
-        for x in os.environ.get("ROPEFEM_SFEPY_H", f"{B_TARGET / 8},{B_TARGET / 16},{B_TARGET / 32}").split(",")
-    ]
-    me = Path(__file__).resolve()
-    runs = []
-    work = out / "sfepy_runs"
-    work.mkdir(parents=True, exist_ok=True)
-    # ours: P2 at the first size (the test_contact_hertz mesh) and P1 at the second (P1 has the
-    # node spacing of P2 at twice the element size); SfePy (Q1) at every size
-    plan = [("ours", hs[0], "direct", sys.executable, 2)]
-    if len(hs) > 1:
-        plan.append(("ours", hs[1], "direct", sys.executable, 1))
-    for h in hs:
-        plan.append(("sfepy", h, "ls.scipy_direct", str(spy), 1))
-    if has_pardiso:
-        plan += [("sfepy", h, "ls.pypardiso", str(spy), 1) for h in hs]
-    for who, h, ls, py, order in plan:
-        jp = work / f"{who}_P{order}_{h * 1e6:.1f}um_{ls}.json"
-        cmd = [py, str(me), "--worker", who, "--h", repr(h), "--ls", ls, "--order", str(order), "--json", str(jp)]
-        print(f"   {who} {'Q1' if who == 'sfepy' else f'P{order}'} h={h * 1e6:.1f} um {ls}", flush=True)
-        r = _child(cmd, jp, env if ls != "ls.pypardiso" else dict(os.environ))
-        r.update(code=who, h_contact_m=h, linear_solver_requested=ls)
-        runs.append(r)
-    ratios, lines = tables(runs)
-    res = {
-        "runs": runs,
-        "ratios": ratios,
-        "sfepy_venv": str(venv),
-        "pypardiso": has_pardiso,
-        "loadavg_1_5_15": [round(x, 2) for x in os.getloadavg()],
-    }
-    write_json(out / "sfepy_hertz.json", res)
-    write_text(out / "sfepy_hertz.md", "\n".join(lines) + "\n")
-    return {"runs": len(runs), "failed": sum(1 for r in runs if r.get("failed")), "table": str(out / "sfepy_hertz.md")}
+    return run_comparison(out_dir)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,13 @@ import resource
 import time
 from pathlib import Path
 
+from scipy.optimize import brentq
+
+from geometry import build_mesh
+from ropefem.case import load_case
+from ropefem.fem import build_problem, solve_case
 from ropefem.io import write_json, write_text
+from ropefem.reference.costello import SimpleStrand
 
 ROOT = Path(__file__).resolve().parents[1]
 FORCE_N = 40e3
@@ -45,8 +51,6 @@ TOL = {"stiffness": 0.03, "core_share": 0.03, "torque": 0.05, "twist": 0.05}
 
 def costello_for_mesh(case: dict, info: dict, exact: bool = False):
     """Costello's strand on the FE mesh's section areas (or the exact round wires)."""
-    from ropefem.reference.costello import SimpleStrand
-
     w = info["wires"]
     s_core = w[0]["volume_m3"] / w[0]["analytic_volume_m3"]
     s_hel = sum(x["volume_m3"] for x in w[1:]) / sum(x["analytic_volume_m3"] for x in w[1:])
@@ -73,11 +77,8 @@ def _one(
     *,
     length_m: float,
     order: int | None = None,
-    warm: dict | None = None,
+    sweep: dict | None = None,
 ) -> dict:
-    from geometry import build_mesh
-    from ropefem.fem import solve_case
-
     c = copy.deepcopy(case)
     c["mesh"]["elements_per_diameter"] = epd
     c["load"]["end_rotation"] = end_rotation
@@ -86,9 +87,14 @@ def _one(
         c["solver"]["order"] = order
     mesh = build_mesh(c, cache_dir=cache, progress=False)
     t0, c0 = time.perf_counter(), time.process_time()
-    sol = solve_case(c, mesh, axial_force_N=force_N, progress=False, warm=warm)
+    if sweep is not None:  # one problem for the whole load sweep, each level started from the last
+        sweep.setdefault("problem", build_problem(c, mesh))
+        sol = sweep["problem"].solve(force_N, start=sweep.get("start"))
+        sweep["start"] = sol.start
+    else:
+        sol = solve_case(c, mesh, axial_force_N=force_N, progress=False)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    r = sol.results
+    r = sol.results.to_json()
     ref = costello_for_mesh(c, mesh.info).response(force_N, end_rotation)
     ref_exact = costello_for_mesh(c, mesh.info, exact=True).response(force_N, end_rotation)
     total = sum(x["axial_force_N"] for x in r["wires"])
@@ -158,8 +164,6 @@ def observed_order(h: list[float], f: list[float]) -> dict:
     generalised Richardson extrapolation).  Returns None entries when the three values are
     not monotone (no asymptotic range).
     """
-    from scipy.optimize import brentq
-
     (h1, f1), (h2, f2), (h3, f3) = sorted(zip(h, f))
     ratio = (f3 - f2) / (f2 - f1) if f2 != f1 else math.nan
     if not ratio > 0:
@@ -178,8 +182,6 @@ def _pct(x: float | None) -> str:
 
 
 def run(out_dir: Path) -> dict:
-    from ropefem.case import load_case
-
     out = Path(out_dir)
     cache = out / "cache"
     case = load_case(ROOT / "cases" / "utting-jones.toml")
@@ -191,8 +193,26 @@ def run(out_dir: Path) -> dict:
     sweep_order = int(os.environ.get("ROPEFEM_VERIFY_SWEEP_ORDER", "1"))
     epds = [float(x) for x in os.environ.get("ROPEFEM_VERIFY_EPD", "2.5,3,3.5").split(",")]
     free_epds = [float(x) for x in os.environ.get("ROPEFEM_VERIFY_FREE_EPD", "2.5").split(",")]
-    t_all, c_all = time.perf_counter(), time.process_time()
+    res = _solve_all(case, cache, L, L_free, sweep_order, epds, free_epds)
+    write_json(out / "verify_convergence.json", res)
+    lines = (
+        _convergence_table(res, case["solver"]["order"], L)
+        + _free_table(res)
+        + _sweep_table(res, sweep_order, epds[len(epds) // 2], L)
+        + [
+            "",
+            f"Total {res['total_wall_s']:.0f} s wall, {res['total_cpu_s']:.0f} s CPU (shared 2-core machine). "
+            f"Verdict (F/eps and core share within 3 %, torque/twist within 5 %, fixed and one-lay free): "
+            f"{'PASS' if res['pass'] else 'FAIL'}.",
+        ]
+    )
+    write_text(out / "verify_convergence.md", "\n".join(lines) + "\n")
+    return {"pass": res["pass"], "table": str(out / "verify_convergence.md"), "wall_s_solves": res["total_wall_s"]}
 
+
+def _solve_all(case: dict, cache: Path, L, L_free, sweep_order, epds, free_epds) -> dict:
+    """Every solve of the three parts, the observed orders and the verdict (verify_convergence.json)."""
+    t_all, c_all = time.perf_counter(), time.process_time()
     free = [_one(case, e, "free", FORCE_N, cache, length_m=L_free) for e in free_epds]
     conv = [_one(case, e, "fixed", FORCE_N, cache, length_m=L) for e in epds]
     d = case["strand"]["layers"][0]["wire_diameter_m"]
@@ -207,12 +227,12 @@ def run(out_dir: Path) -> dict:
     )
     shorter = [float(x) for x in os.environ.get("ROPEFEM_VERIFY_FREE_SHORT", "0.02,0.03,0.06").split(",") if x]
     free_short = [_one(case, min(free_epds), "free", FORCE_N, cache, length_m=x) for x in shorter]
-    warm: dict = {}
+    shared: dict = {}
     sweep = [
-        _one(case, epds[len(epds) // 2], "fixed", f, cache, length_m=L, order=sweep_order, warm=warm)
+        _one(case, epds[len(epds) // 2], "fixed", f, cache, length_m=L, order=sweep_order, sweep=shared)
         for f in (10e3, 20e3, 40e3, 60e3, 70e3)
     ]
-    res = {
+    return {
         "convergence_fixed": conv,
         "observed_order": order,
         "free_one_lay": free,
@@ -223,13 +243,16 @@ def run(out_dir: Path) -> dict:
         "total_cpu_s": round(time.process_time() - c_all, 1),
         "pass": all(r["pass"] for r in conv + free),
     }
-    write_json(out / "verify_convergence.json", res)
 
+
+def _convergence_table(res: dict, order_p: int, L: float) -> list[str]:
+    """Markdown: the fixed-end mesh convergence, then the observed orders."""
+    conv, order = res["convergence_fixed"], res["observed_order"]
     lines = [
         "Utting & Jones strand, 40 kN, direct solver. Costello* = on the mesh's section areas "
         "(true helix radius); Costello = exact round wires.",
         "",
-        f"**Fixed ends, P{case['solver']['order']}, {L:g} m strand:**",
+        f"**Fixed ends, P{order_p}, {L:g} m strand:**",
         "",
         "| el/diam | DOFs | Newton | solve wall / CPU (s) | F/eps FE (MN) | Costello* | diff | Costello exact | "
         "core share FE | Costello* | diff | torque FE (N m) | Costello* | diff |",
@@ -245,32 +268,40 @@ def run(out_dir: Path) -> dict:
             f"{r['torque_costello_Nm']:.2f} | {_pct(r['err_torque'])} |"
         )
     if order:
-        o = order["stiffness_fe_N"]
-        oe = order["err_stiffness"]
-        k_ex = conv[0]["stiffness_costello_exact_N"]
-        lines += [
-            "",
-            "Observed order (h = d / el-per-diam, generalised Richardson): "
-            + (
-                f"F/eps p = {o['p']:.2f}, extrapolated F/eps = {o['f0'] / 1e6:.3f} MN "
-                f"({_pct(o['f0'] / k_ex - 1)} vs Costello on exact wires)"
-                if o["p"]
-                else "F/eps not monotone"
-            )
-            + "; "
-            + (
-                f"F/eps error vs Costello*: p = {oe['p']:.2f}, extrapolated {_pct(oe['f0'])}"
-                if oe["p"]
-                else "F/eps error vs Costello* not monotone (no asymptotic range)"
-            )
-            + "; "
-            + ", ".join(
-                f"{k} p = {order[k]['p']:.2f}" if order[k]["p"] else f"{k}: not monotone"
-                for k in ("core_share_fe", "torque_fe_Nm")
-            )
-            + ".",
-        ]
-    lines += [
+        lines += ["", _observed_order_line(order, conv[0]["stiffness_costello_exact_N"])]
+    return lines
+
+
+def _observed_order_line(order: dict, k_ex: float) -> str:
+    """The observed orders of F/eps, its error vs Costello*, core share and torque, in words."""
+    o = order["stiffness_fe_N"]
+    oe = order["err_stiffness"]
+    return (
+        "Observed order (h = d / el-per-diam, generalised Richardson): "
+        + (
+            f"F/eps p = {o['p']:.2f}, extrapolated F/eps = {o['f0'] / 1e6:.3f} MN "
+            f"({_pct(o['f0'] / k_ex - 1)} vs Costello on exact wires)"
+            if o["p"]
+            else "F/eps not monotone"
+        )
+        + "; "
+        + (
+            f"F/eps error vs Costello*: p = {oe['p']:.2f}, extrapolated {_pct(oe['f0'])}"
+            if oe["p"]
+            else "F/eps error vs Costello* not monotone (no asymptotic range)"
+        )
+        + "; "
+        + ", ".join(
+            f"{k} p = {order[k]['p']:.2f}" if order[k]["p"] else f"{k}: not monotone"
+            for k in ("core_share_fe", "torque_fe_Nm")
+        )
+        + "."
+    )
+
+
+def _free_table(res: dict) -> list[str]:
+    """Markdown: free ends, one lay length (judged) and the shorter strands (shown)."""
+    lines = [
         "",
         "**Free ends (torque-free end plate):**",
         "",
@@ -278,7 +309,7 @@ def run(out_dir: Path) -> dict:
         "core share FE | Costello* | diff | plate twist / L (rad/m) | Costello* | diff | pass |",
         "|" + "---|" * 15,
     ]
-    for r in free + free_short:
+    for r in res["free_one_lay"] + res["free_short"]:
         lines.append(
             f"| {r['elements_per_diameter']:g} | {r['length_m']:g} | {r['dofs']} | {r['newton_iterations']} | "
             f"{r['solve_wall_s']:.0f} / {r['solve_cpu_s']:.0f} | {r['stiffness_fe_N'] / 1e6:.3f} | "
@@ -286,25 +317,23 @@ def run(out_dir: Path) -> dict:
             f"{r['core_share_costello']:.4f} | {_pct(r['err_core_share'])} | {r['twist_fe_rad_per_m']:.3f} | "
             f"{r['twist_costello_rad_per_m']:.3f} | {_pct(r['err_twist'])} | {'yes' if r['pass'] else 'no'} |"
         )
-    lines += [
+    return lines
+
+
+def _sweep_table(res: dict, sweep_order: int, epd: float, L: float) -> list[str]:
+    """Markdown: the load sweep, fixed ends."""
+    lines = [
         "",
-        f"**Load sweep, fixed ends, P{sweep_order}, {epds[len(epds) // 2]:g} el/diam, {L:g} m:**",
+        f"**Load sweep, fixed ends, P{sweep_order}, {epd:g} el/diam, {L:g} m:**",
         "",
         "| F (kN) | eps mid FE (1e-3) | Costello* (1e-3) | Costello exact (1e-3) | torque FE (N m) "
         "| Costello* | Newton |",
         "|---|---|---|---|---|---|---|",
     ]
-    for r in sweep:
+    for r in res["load_sweep"]:
         lines.append(
             f"| {r['force_N'] / 1e3:g} | {1e3 * r['strain_mid']:.4f} | {1e3 * r['strain_costello']:.4f} | "
             f"{1e3 * r['strain_costello_exact']:.4f} | {r['torque_fe_Nm']:.2f} | {r['torque_costello_Nm']:.2f} | "
             f"{r['newton_iterations']} |"
         )
-    lines += [
-        "",
-        f"Total {res['total_wall_s']:.0f} s wall, {res['total_cpu_s']:.0f} s CPU (shared 2-core machine). "
-        f"Verdict (F/eps and core share within 3 %, torque/twist within 5 %, fixed and one-lay free): "
-        f"{'PASS' if res['pass'] else 'FAIL'}.",
-    ]
-    write_text(out / "verify_convergence.md", "\n".join(lines) + "\n")
-    return {"pass": res["pass"], "table": str(out / "verify_convergence.md"), "wall_s_solves": res["total_wall_s"]}
+    return lines

@@ -16,15 +16,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from ropefem.fem.testing import TINY_1X6_TOML
 from ropefem.io import write_json
+from ropefem.verification.cases import TINY_1X6_TOML
 
 # the tests' tiny strand, at the default order (P2) unless a run overrides it
 STRAND = TINY_1X6_TOML.replace('name = "tiny-1x6"', 'name = "verify-1x6-friction"').replace("order = 1\n", "")
 
 
 def _cattaneo() -> list[dict]:
-    from ropefem.fem.friction_cases import cattaneo_cylinders
+    from ropefem.verification.friction_cases import cattaneo_cylinders
 
     rows = []
     for mu in (0.12, 0.25):
@@ -65,7 +65,7 @@ def _strand(order: int) -> dict:
         out = {}
         for name, c in (("frictionless", c0), ("friction_mu_0.12", c1)):
             t, cp = time.perf_counter(), time.process_time()
-            r = solve_case(c, mesh, progress=False).results
+            r = solve_case(c, mesh, progress=False).results.to_json()
             out[name] = {
                 "dofs": r["dofs"],
                 "newton_iterations": r["newton_iterations"],

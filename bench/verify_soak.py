@@ -32,8 +32,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ropefem.fem.testing import TINY_1X6_TOML
+import psutil
+
+from ropefem.batch import case_status, load_batch, read_manifest, run_batch
 from ropefem.io import write_json
+from ropefem.verification.cases import TINY_1X6_TOML
 
 N_CASES = 100
 KILL_EVERY_S = 20.0
@@ -47,8 +50,6 @@ def _worker_procs() -> list[Any]:
     """The dask worker processes of the embedded cluster: its nannies run in this process and
     spawn the workers (multiprocessing ``spawn``), so they are this process's children whose
     command line is ``spawn_main`` (not the resource tracker, not the mesh pre-build)."""
-    import psutil
-
     procs = []
     for p in psutil.Process(os.getpid()).children(recursive=False):
         try:
@@ -62,8 +63,6 @@ def _worker_procs() -> list[Any]:
 
 def _running(out_root: Path) -> dict[int, str]:
     """pid -> id of the case it is computing (its latest ``start``, results not yet on disk)."""
-    from ropefem.batch import read_manifest
-
     last: dict[int, str] = {}
     for rec in read_manifest(out_root):
         if rec.get("event") == "start":
@@ -135,107 +134,23 @@ def _manifest_lines(out_root: Path) -> tuple[list[dict[str, Any]], int]:
 
 def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]]) -> tuple[dict, list[str]]:
     """The figures and checks of the finished batch; the list of violated checks."""
-    from ropefem.batch import case_status
-
     ids = batch.ids
     idset = set(ids)
     records, unparsable = _manifest_lines(out_root)
-    bad: list[str] = []
+    bad: list[str] = []  # each check below appends what it finds violated, in this order
 
     status = case_status(out_root, ids)
-    not_done = sorted(cid for cid, s in status.items() if s != "done")
-    missing = sorted(cid for cid in ids if not (out_root / "cases" / cid / "results.json").is_file())
-    unconverged = []
-    for cid in sorted(set(ids) - set(missing)):
-        res = json.loads((out_root / "cases" / cid / "results.json").read_text())
-        if not all(lv.get("converged") for lv in res.get("levels") or [res]):
-            unconverged.append(cid)
-    if not_done:
-        bad.append(f"{len(not_done)} case(s) not done: {not_done[:5]}")
-    if missing:
-        bad.append(f"{len(missing)} case(s) without results.json: {missing[:5]}")
-    if set(result.status.values()) != {"done"}:
-        bad.append(f"run_batch reported statuses {collections.Counter(result.status.values())}")
-
-    starts: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
-    dones: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
-    failed = [r for r in records if r.get("event") == "failed"]
-    for r in records:
-        if r.get("event") == "start":
-            starts[r["id"]].append(r)
-        elif r.get("event") == "done":
-            dones[r["id"]].append(r)
-    if unparsable:
-        bad.append(f"{unparsable} manifest line(s) do not parse")
-    if failed:
-        bad.append(f"{len(failed)} failed event(s): {[(r['id'], r.get('error')) for r in failed][:5]}")
-    foreign = sorted((set(starts) | set(dones)) - idset)
-    if foreign:
-        bad.append(f"manifest names case ids not in the batch: {foreign[:5]}")
-
-    # every extra start is explained by a kill of the previous attempt's worker while it ran
-    extra = {cid: len(s) - 1 for cid, s in starts.items() if len(s) > 1}
-    unexplained = []
-    for cid, ss in starts.items():
-        ss = sorted(ss, key=lambda r: r["t"])
-        for a, b in zip(ss, ss[1:]):
-            if not any(k["pid"] == a["pid"] and a["t"] <= k["t"] <= b["t"] for k in kills):
-                unexplained.append({"id": cid, "pid": a["pid"], "start": a["t"], "next_start": b["t"]})
-    no_start = sorted(cid for cid in ids if not starts.get(cid))
-    if unexplained:
-        bad.append(f"{len(unexplained)} re-computation(s) not explained by a kill: {unexplained[:3]}")
-    if sum(extra.values()) > len(kills):
-        bad.append(f"{sum(extra.values())} extra start(s) but only {len(kills)} kill(s)")
-    if no_start:
-        bad.append(f"{len(no_start)} case(s) never started: {no_start[:5]}")
-
-    # one producing run per case: one done line, carrying the stored accounting of that run
-    done_counts = {cid: len(dones.get(cid, [])) for cid in ids}
-    not_one_done = sorted(cid for cid, n in done_counts.items() if n != 1)
-    if not_one_done:
-        bad.append(
-            f"{len(not_one_done)} case(s) without exactly one done event: "
-            f"{[(c, done_counts[c]) for c in not_one_done[:5]]}"
-        )
-    acc_mismatch, skipped_done, rerun_reported = [], [], []
-    for cid in ids:
-        path = out_root / ".accounting" / f"{cid}.json"
-        acc = json.loads(path.read_text()) if path.is_file() else None
-        for d in dones.get(cid, []):
-            if d.get("skipped"):
-                skipped_done.append(cid)
-            if acc is None or d.get("pid") != acc.get("pid") or d.get("t_end") != acc.get("t_end"):
-                acc_mismatch.append(
-                    {
-                        "id": cid,
-                        "done_pid": d.get("pid"),
-                        "done_t_end": d.get("t_end"),
-                        "accounting": None if acc is None else {"pid": acc["pid"], "t_end": acc["t_end"]},
-                    }
-                )
-            elif any(k["pid"] == acc["pid"] and acc["t_end"] <= k["t"] <= d["t"] for k in kills):
-                rerun_reported.append(cid)  # finished, its worker killed before the client recorded it
-        # the producing run is the last attempt that started
-        if acc is not None and starts.get(cid):
-            last = max(starts[cid], key=lambda r: r["t"])
-            if last["pid"] != acc["pid"]:
-                acc_mismatch.append({"id": cid, "last_start_pid": last["pid"], "accounting_pid": acc["pid"]})
-    if skipped_done:
-        bad.append(f"{len(skipped_done)} done event(s) with skipped = true (accounting lost): {skipped_done[:5]}")
-    if acc_mismatch:
-        bad.append(f"{len(acc_mismatch)} done event(s) not matching the producing run's accounting: {acc_mismatch[:3]}")
+    missing, unconverged = _check_cases(out_root, ids, status, result, bad)
+    starts, dones, failed = _events(records)
+    _check_manifest(idset, starts, dones, failed, unparsable, bad)
+    extra = _check_starts(ids, starts, kills, bad)
+    rerun_reported = _check_done_events(out_root, ids, starts, dones, kills, bad)
 
     times = [d[0]["time_s"] for d in dones.values() if d and d[0].get("time_s") is not None]
     cpus = [d[0]["cpu_s"] for d in dones.values() if d and d[0].get("cpu_s") is not None]
     killed_cases = sorted({k["case"] for k in kills if k["case"]})
     stale = [p.name for p in (out_root / "cases").iterdir() if p.name.startswith(".")]
-    # kill -> first case started by a worker pid not seen before the kill (the restarted one)
-    restart = []
-    for k in kills:
-        seen = {r["pid"] for r in records if r.get("event") == "start" and r["t"] <= k["t"]}
-        later = [r["t"] for r in records if r.get("event") == "start" and r["t"] > k["t"] and r["pid"] not in seen]
-        if later:
-            restart.append(min(later) - k["t"])
+    restart = _restart_delays(records, kills)
     figures = {
         "n_cases": len(ids),
         "n_distinct_ids": len(idset),
@@ -272,9 +187,121 @@ def _check(batch: Any, out_root: Path, result: Any, kills: list[dict[str, Any]])
     return figures, bad
 
 
-def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY_S, workers: int = 2) -> dict[str, Any]:
-    from ropefem.batch import load_batch, run_batch
+def _check_cases(out_root: Path, ids: list[str], status: dict, result: Any, bad: list[str]):
+    """Every case done, with a results.json whose levels converged; (missing, unconverged) ids."""
+    not_done = sorted(cid for cid, s in status.items() if s != "done")
+    missing = sorted(cid for cid in ids if not (out_root / "cases" / cid / "results.json").is_file())
+    unconverged = []
+    for cid in sorted(set(ids) - set(missing)):
+        res = json.loads((out_root / "cases" / cid / "results.json").read_text())
+        if not all(lv.get("converged") for lv in res.get("levels") or [res]):
+            unconverged.append(cid)
+    if not_done:
+        bad.append(f"{len(not_done)} case(s) not done: {not_done[:5]}")
+    if missing:
+        bad.append(f"{len(missing)} case(s) without results.json: {missing[:5]}")
+    if set(result.status.values()) != {"done"}:
+        bad.append(f"run_batch reported statuses {collections.Counter(result.status.values())}")
+    return missing, unconverged
 
+
+def _events(records: list[dict[str, Any]]):
+    """The manifest's start and done lines per case id, and its failed lines."""
+    starts: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
+    dones: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
+    failed = [r for r in records if r.get("event") == "failed"]
+    for r in records:
+        if r.get("event") == "start":
+            starts[r["id"]].append(r)
+        elif r.get("event") == "done":
+            dones[r["id"]].append(r)
+    return starts, dones, failed
+
+
+def _check_manifest(idset: set[str], starts, dones, failed, unparsable: int, bad: list[str]) -> None:
+    """Every line parses, nothing failed, every id named is one of the batch's."""
+    if unparsable:
+        bad.append(f"{unparsable} manifest line(s) do not parse")
+    if failed:
+        bad.append(f"{len(failed)} failed event(s): {[(r['id'], r.get('error')) for r in failed][:5]}")
+    foreign = sorted((set(starts) | set(dones)) - idset)
+    if foreign:
+        bad.append(f"manifest names case ids not in the batch: {foreign[:5]}")
+
+
+def _check_starts(ids: list[str], starts, kills: list[dict[str, Any]], bad: list[str]) -> dict[str, int]:
+    """Every case started, and every extra start is explained by a kill of the previous attempt's
+    worker while it ran; the extra starts per case."""
+    extra = {cid: len(s) - 1 for cid, s in starts.items() if len(s) > 1}
+    unexplained = []
+    for cid, ss in starts.items():
+        ss = sorted(ss, key=lambda r: r["t"])
+        for a, b in zip(ss, ss[1:]):
+            if not any(k["pid"] == a["pid"] and a["t"] <= k["t"] <= b["t"] for k in kills):
+                unexplained.append({"id": cid, "pid": a["pid"], "start": a["t"], "next_start": b["t"]})
+    no_start = sorted(cid for cid in ids if not starts.get(cid))
+    if unexplained:
+        bad.append(f"{len(unexplained)} re-computation(s) not explained by a kill: {unexplained[:3]}")
+    if sum(extra.values()) > len(kills):
+        bad.append(f"{sum(extra.values())} extra start(s) but only {len(kills)} kill(s)")
+    if no_start:
+        bad.append(f"{len(no_start)} case(s) never started: {no_start[:5]}")
+    return extra
+
+
+def _check_done_events(out_root: Path, ids: list[str], starts, dones, kills, bad: list[str]) -> list[str]:
+    """One producing run per case: one done line, carrying the stored accounting of that run (the
+    last attempt that started); the ids whose done line reports a run re-done after a kill."""
+    done_counts = {cid: len(dones.get(cid, [])) for cid in ids}
+    not_one_done = sorted(cid for cid, n in done_counts.items() if n != 1)
+    if not_one_done:
+        bad.append(
+            f"{len(not_one_done)} case(s) without exactly one done event: "
+            f"{[(c, done_counts[c]) for c in not_one_done[:5]]}"
+        )
+    acc_mismatch, skipped_done, rerun_reported = [], [], []
+    for cid in ids:
+        path = out_root / ".accounting" / f"{cid}.json"
+        acc = json.loads(path.read_text()) if path.is_file() else None
+        for d in dones.get(cid, []):
+            if d.get("skipped"):
+                skipped_done.append(cid)
+            if acc is None or d.get("pid") != acc.get("pid") or d.get("t_end") != acc.get("t_end"):
+                acc_mismatch.append(
+                    {
+                        "id": cid,
+                        "done_pid": d.get("pid"),
+                        "done_t_end": d.get("t_end"),
+                        "accounting": None if acc is None else {"pid": acc["pid"], "t_end": acc["t_end"]},
+                    }
+                )
+            elif any(k["pid"] == acc["pid"] and acc["t_end"] <= k["t"] <= d["t"] for k in kills):
+                rerun_reported.append(cid)  # finished, its worker killed before the client recorded it
+        # the producing run is the last attempt that started
+        if acc is not None and starts.get(cid):
+            last = max(starts[cid], key=lambda r: r["t"])
+            if last["pid"] != acc["pid"]:
+                acc_mismatch.append({"id": cid, "last_start_pid": last["pid"], "accounting_pid": acc["pid"]})
+    if skipped_done:
+        bad.append(f"{len(skipped_done)} done event(s) with skipped = true (accounting lost): {skipped_done[:5]}")
+    if acc_mismatch:
+        bad.append(f"{len(acc_mismatch)} done event(s) not matching the producing run's accounting: {acc_mismatch[:3]}")
+    return rerun_reported
+
+
+def _restart_delays(records: list[dict[str, Any]], kills: list[dict[str, Any]]) -> list[float]:
+    """Per kill: seconds to the first case started by a worker pid not seen before the kill (the
+    restarted one)."""
+    restart = []
+    for k in kills:
+        seen = {r["pid"] for r in records if r.get("event") == "start" and r["t"] <= k["t"]}
+        later = [r["t"] for r in records if r.get("event") == "start" and r["t"] > k["t"] and r["pid"] not in seen]
+        if later:
+            restart.append(min(later) - k["t"])
+    return restart
+
+
+def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY_S, workers: int = 2) -> dict[str, Any]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="ropefem-soak-"))
@@ -309,7 +336,7 @@ def soak(out_dir: Path, n_cases: int = N_CASES, kill_every_s: float = KILL_EVERY
             "date": time.strftime("%Y-%m-%d", time.localtime(t0)),
             "cores": os.cpu_count(),
             "workers": workers,
-            "case": "tiny 1x6 strand (ropefem.fem.testing.TINY_1X6_TOML), P2, stages = solve",
+            "case": "tiny 1x6 strand (ropefem.verification.cases.TINY_1X6_TOML), P2, stages = solve",
             "axial_force_N": [forces[0], forces[-1]],
             "retries": RETRIES,
             "kill_every_s": kill_every_s,

@@ -119,105 +119,139 @@ def build_model():
 
     N = me.ReferenceFrame("N")
     B = N.orientnew("B", "Axis", (q1, N.y))
-    O = me.Point("O")
-    O.set_vel(N, 0)
-
-    def at(name, x, y):
-        pt = O.locatenew(name, x * B.x + y * B.y)
-        pt.set_vel(N, pt.pos_from(O).dt(N))
-        return pt
-
-    def vec(x, y):
-        return x * B.x + y * B.y
-
-    parts = []  # (name, object) with potential energy set
-    loads = []
-
-    def particle(name, point, mass):
-        pa = me.Particle(name, point, mass)
-        pa.potential_energy = mass * p["g"] * point.pos_from(O).dot(B.y)
-        parts.append(pa)
-        loads.append((point, -mass * p["g"] * B.y))
-        return pa
-
-    def body(name, point, frame, mass, inertia):
-        rb = me.RigidBody(name, point, frame, mass, (inertia, point))
-        rb.potential_energy = mass * p["g"] * point.pos_from(O).dot(B.y)
-        parts.append(rb)
-        loads.append((point, -mass * p["g"] * B.y))
-        return rb
-
-    # house
-    Bs = at("Bs", p["xBs"], p["yBs"])
-    body("house", Bs, B, p["mB"], me.inertia(B, p["B11"], p["B22"], p["B33"], 0, 0, p["B13"]))
-    # boom (fixed in the house)
-    C = B.orientnew("C", "Axis", (p["boom_ang"], B.z))
-    Cs = at("Cs", p["xCs"], p["yCs"])
-    body("boom", Cs, C, p["mC"], me.inertia(C, p["C11"], p["C22"], p["C33"], p["C12"], p["C23"], p["C13"]))
-    # sheave: spins about its axle (B.z) with the rope speed; rope paid out = sh - Rs*thh
-    psi = (sh - p["Rs"] * thh) / p["Rs"]
-    D = B.orientnew("D", "Axis", (psi, B.z))
-    Ds = at("Ds", p["xD"], p["yD"])
-    body("sheave", Ds, D, p["mD"], me.inertia(D, p["Ddi"], p["Ddi"], p["Dax"]))
-
-    # drag rope and chain
-    gx, gy = sp.cos(thd), -sp.sin(thd)
-    B1 = (p["xB1"], p["yB1"])
-    for k, xi in enumerate(_GAUSS):
-        particle(f"drag{k}", at(f"G{k}", B1[0] + xi * ld * gx, B1[1] + xi * ld * gy), p["mG"] / 2)
-        r = ld + xi * p["lc"]
-        particle(f"chain{k}", at(f"K{k}", B1[0] + r * gx, B1[1] + r * gy), p["mCh"] / 2)
-    F1x, F1y = B1[0] + (ld + p["lc"]) * gx, B1[1] + (ld + p["lc"]) * gy
-
-    # rigging body and bucket
-    R = B.orientnew("R", "Axis", (phi, B.z))
-    f1 = (sp.cos(phi), sp.sin(phi))
-    f2 = (-sp.sin(phi), sp.cos(phi))
-    Fsx, Fsy = F1x + p["LR"] / 2 * f1[0], F1y + p["LR"] / 2 * f1[1]
-    Fs = at("Fs", Fsx, Fsy)
-    body("rigging", Fs, R, p["mR"], me.inertia(R, p["IRa"], p["IRt"], p["IRt"]))
-    E1x, E1y = F1x + p["LR"] * f1[0], F1y + p["LR"] * f1[1]
-    H1x = Fsx + p["hx"] * f1[0] + p["hy"] * f2[0]
-    H1y = Fsy + p["hx"] * f1[1] + p["hy"] * f2[1]
-    H1 = at("H1", H1x, H1y)
-    particle("bucket", H1, p["mH"])
-    loads.append((H1, vec(p["Fbx"], p["Fby"])))
-    Px = H1x + p["px"] * f1[0] + p["py"] * f2[0]
-    Py = H1y + p["px"] * f1[1] + p["py"] * f2[1]
-
-    # hoist rope: from the tangent point D1 on the sheave down to E1
-    nhx, nhy = sp.cos(thh), sp.sin(thh)
-    ex, ey = sp.sin(thh), -sp.cos(thh)
-    D1x, D1y = p["xD"] + p["Rs"] * nhx, p["yD"] + p["Rs"] * nhy
-    for k, xi in enumerate(_GAUSS):
-        particle(f"hoist{k}", at(f"E{k}", D1x + xi * sh * ex, D1y + xi * sh * ey), p["mE"] / 2)
-    E1hx, E1hy = D1x + sh * ex, D1y + sh * ey
-
-    # ground friction on the drag rope: acts on the rope material at distance s3 from B1,
-    # which slides along the rope at ld' and turns with it
-    P3 = O.locatenew("P3", vec(B1[0] + p["s3"] * gx, B1[1] + p["s3"] * gy))
-    P3.set_vel(N, P3.pos_from(O).dt(N) + qd[1] * vec(gx, gy))
-    loads.append((P3, vec(p["Ffx"], p["Ffy"])))
+    sc = _Scene(N, B, p)
+    # the order bodies and loads are added in is the order of the generated equations' terms
+    _house_boom_sheave(sc, sh, thh)
+    B1, g, F1 = _drag_rope_and_chain(sc, ld, thd)
+    E1, H1, P_base = _rigging_and_bucket(sc, F1, phi)
+    D1, E1h = _hoist_rope(sc, sh, thh)
+    P3 = _ground_friction_point(sc, B1, g, qd[1])
 
     geo = [
         q1,
         ld,
         sh - p["Rs"] * thh,
-        E1x - E1hx,
-        E1y - E1hy,
-        (Px - p["xA"]) * p["nbx"] + (Py - p["yA"]) * p["nby"],
+        E1[0] - E1h[0],
+        E1[1] - E1h[1],
+        (P_base[0] - p["xA"]) * p["nbx"] + (P_base[1] - p["yA"]) * p["nby"],
         phi,
     ]
     points = {
-        "H1": (H1x, H1y),
-        "E1": (E1x, E1y),
-        "F1": (F1x, F1y),
-        "P": (Px, Py),
-        "D1": (D1x, D1y),
+        "H1": H1[1:],
+        "E1": E1,
+        "F1": F1,
+        "P": P_base,
+        "D1": D1,
         "P3v": (P3.vel(N).dot(B.x), P3.vel(N).dot(B.y)),
-        "H1v": (H1.vel(N).dot(B.x), H1.vel(N).dot(B.y)),
+        "H1v": (H1[0].vel(N).dot(B.x), H1[0].vel(N).dot(B.y)),
     }
-    return dict(t=t, q=q, qd=qd, P=P, N=N, B=B, parts=parts, loads=loads, geo=geo, points=points)
+    return dict(t=t, q=q, qd=qd, P=P, N=N, B=B, parts=sc.parts, loads=sc.loads, geo=geo, points=points)
+
+
+class _Scene:
+    """The house frame ``B`` (swinging in ``N``), the fixed origin, and the bodies and loads so far."""
+
+    def __init__(self, N, B, p):
+        self.N, self.B, self.p = N, B, p
+        self.O = me.Point("O")
+        self.O.set_vel(N, 0)
+        self.parts: list = []  # particles and rigid bodies, with potential energy set
+        self.loads: list = []  # (point, force): gravity of each part, then the applied forces
+
+    def at(self, name, x, y):
+        """A point at (x, y) in the boom plane, moving with its coordinates."""
+        pt = self.O.locatenew(name, x * self.B.x + y * self.B.y)
+        pt.set_vel(self.N, pt.pos_from(self.O).dt(self.N))
+        return pt
+
+    def vec(self, x, y):
+        return x * self.B.x + y * self.B.y
+
+    def particle(self, name, point, mass):
+        pa = me.Particle(name, point, mass)
+        self._weigh(pa, point, mass)
+        return pa
+
+    def body(self, name, point, frame, mass, inertia):
+        rb = me.RigidBody(name, point, frame, mass, (inertia, point))
+        self._weigh(rb, point, mass)
+        return rb
+
+    def _weigh(self, part, point, mass) -> None:
+        part.potential_energy = mass * self.p["g"] * point.pos_from(self.O).dot(self.B.y)
+        self.parts.append(part)
+        self.loads.append((point, -mass * self.p["g"] * self.B.y))
+
+
+def _house_boom_sheave(sc: _Scene, sh, thh) -> None:
+    """House and boom (fixed in the house), and the boom-point sheave spinning with the rope."""
+    p, B = sc.p, sc.B
+    Bs = sc.at("Bs", p["xBs"], p["yBs"])
+    sc.body("house", Bs, B, p["mB"], me.inertia(B, p["B11"], p["B22"], p["B33"], 0, 0, p["B13"]))
+    C = B.orientnew("C", "Axis", (p["boom_ang"], B.z))
+    Cs = sc.at("Cs", p["xCs"], p["yCs"])
+    sc.body("boom", Cs, C, p["mC"], me.inertia(C, p["C11"], p["C22"], p["C33"], p["C12"], p["C23"], p["C13"]))
+    # sheave: spins about its axle (B.z) with the rope speed; rope paid out = sh - Rs*thh
+    psi = (sh - p["Rs"] * thh) / p["Rs"]
+    D = B.orientnew("D", "Axis", (psi, B.z))
+    Ds = sc.at("Ds", p["xD"], p["yD"])
+    sc.body("sheave", Ds, D, p["mD"], me.inertia(D, p["Ddi"], p["Ddi"], p["Dax"]))
+
+
+def _drag_rope_and_chain(sc: _Scene, ld, thd):
+    """Drag rope and chain (Gauss-station particles); returns fairlead B1, rope direction, hitch F1."""
+    p = sc.p
+    gx, gy = sp.cos(thd), -sp.sin(thd)
+    B1 = (p["xB1"], p["yB1"])
+    for k, xi in enumerate(_GAUSS):
+        sc.particle(f"drag{k}", sc.at(f"G{k}", B1[0] + xi * ld * gx, B1[1] + xi * ld * gy), p["mG"] / 2)
+        r = ld + xi * p["lc"]
+        sc.particle(f"chain{k}", sc.at(f"K{k}", B1[0] + r * gx, B1[1] + r * gy), p["mCh"] / 2)
+    F1 = (B1[0] + (ld + p["lc"]) * gx, B1[1] + (ld + p["lc"]) * gy)
+    return B1, (gx, gy), F1
+
+
+def _rigging_and_bucket(sc: _Scene, F1, phi):
+    """Rigging body E1-F1 and the bucket with its applied force; returns E1, (H1 point, x, y), base P."""
+    p, B = sc.p, sc.B
+    F1x, F1y = F1
+    R = B.orientnew("R", "Axis", (phi, B.z))
+    f1 = (sp.cos(phi), sp.sin(phi))
+    f2 = (-sp.sin(phi), sp.cos(phi))
+    Fsx, Fsy = F1x + p["LR"] / 2 * f1[0], F1y + p["LR"] / 2 * f1[1]
+    Fs = sc.at("Fs", Fsx, Fsy)
+    sc.body("rigging", Fs, R, p["mR"], me.inertia(R, p["IRa"], p["IRt"], p["IRt"]))
+    E1x, E1y = F1x + p["LR"] * f1[0], F1y + p["LR"] * f1[1]
+    H1x = Fsx + p["hx"] * f1[0] + p["hy"] * f2[0]
+    H1y = Fsy + p["hx"] * f1[1] + p["hy"] * f2[1]
+    H1 = sc.at("H1", H1x, H1y)
+    sc.particle("bucket", H1, p["mH"])
+    sc.loads.append((H1, sc.vec(p["Fbx"], p["Fby"])))
+    Px = H1x + p["px"] * f1[0] + p["py"] * f2[0]
+    Py = H1y + p["px"] * f1[1] + p["py"] * f2[1]
+    return (E1x, E1y), (H1, H1x, H1y), (Px, Py)
+
+
+def _hoist_rope(sc: _Scene, sh, thh):
+    """Hoist rope from the tangent point D1 on the sheave down to E1; returns D1 and its end E1."""
+    p = sc.p
+    nhx, nhy = sp.cos(thh), sp.sin(thh)
+    ex, ey = sp.sin(thh), -sp.cos(thh)
+    D1x, D1y = p["xD"] + p["Rs"] * nhx, p["yD"] + p["Rs"] * nhy
+    for k, xi in enumerate(_GAUSS):
+        sc.particle(f"hoist{k}", sc.at(f"E{k}", D1x + xi * sh * ex, D1y + xi * sh * ey), p["mE"] / 2)
+    return (D1x, D1y), (D1x + sh * ex, D1y + sh * ey)
+
+
+def _ground_friction_point(sc: _Scene, B1, g, ld_rate):
+    """Ground friction on the drag rope: it acts on the rope material at distance s3 from B1,
+    which slides along the rope at ld' and turns with it; returns that point P3."""
+    p, N = sc.p, sc.N
+    gx, gy = g
+    P3 = sc.O.locatenew("P3", sc.vec(B1[0] + p["s3"] * gx, B1[1] + p["s3"] * gy))
+    P3.set_vel(N, P3.pos_from(sc.O).dt(N) + ld_rate * sc.vec(gx, gy))
+    sc.loads.append((P3, sc.vec(p["Ffx"], p["Ffy"])))
+    return P3
 
 
 def kane_equations(model):

@@ -63,101 +63,31 @@ def cutting_force(case: dict) -> float:
 
 
 def machine_from_case(case: dict) -> Machine:
-    g = case["gravity_m_s2"]
+    """The numeric model of a validated machine case: parameters at t = 0, bank, initial pose."""
     H, Bm, S, R, Bk, D = case["house"], case["boom"], case["sheave"], case["rigging"], case["bucket"], case["drag"]
     p = np.zeros(len(PARAMS))
-
-    def put(name, value):
-        p[IDX[name]] = value
-
-    put("g", g)
-    # house: centre B* at L11 from the swing axis; fairlead B1 = B* + (L1, -L2)
-    xBs = H["com_offset_m"]
-    yB1 = H["fairlead_height_m"]
-    xB1 = xBs + H["fairlead_forward_m"]
-    yBs = yB1 + H["fairlead_below_com_m"]
-    put("mB", H["mass_kg"])
-    put("xBs", xBs)
-    put("yBs", yBs)
-    put("B11", H["I11_kgm2"])
-    put("B22", H["I22_kgm2"])
-    put("B33", H["I33_kgm2"])
-    put("B13", H["I13_kgm2"])
-    # boom: foot B2 = B1 + L0 b2; tip C1 = B2 + (L5+L6) c1; sheave centre D* = C1 - L7 c2
-    q2 = math.radians(Bm["angle_deg"])
-    c1 = np.array([math.cos(q2), math.sin(q2)])
-    c2 = np.array([-math.sin(q2), math.cos(q2)])
-    B2 = np.array([xB1, yB1 + Bm["foot_above_fairlead_m"]])
-    Cs = B2 + Bm["com_from_foot_m"] * c1
-    C1 = B2 + Bm["length_m"] * c1
-    Dc = C1 - Bm["point_to_sheave_m"] * c2
-    put("mC", Bm["mass_kg"])
-    put("xCs", Cs[0])
-    put("yCs", Cs[1])
-    put("boom_ang", q2)
-    for k in ("11", "22", "33", "12", "13", "23"):
-        put("C" + k, Bm[f"I{k}_kgm2"])
-    put("mD", S["mass_kg"])
-    put("xD", Dc[0])
-    put("yD", Dc[1])
-    put("Rs", S["radius_m"])
-    put("Dax", S["I_axle_kgm2"])
-    put("Ddi", S["I_diametral_kgm2"])
-    put("xB1", xB1)
-    put("yB1", yB1)
-    put("lc", D["chain_length_m"])
-    put("mCh", D["chain_mass_kg"])
-    # rigging: a slender body E1F1; bucket hangs hoist_chain_m below E1 at the level angle
-    LR, mR = R["length_m"], R["mass_kg"]
-    put("LR", LR)
-    put("mR", mR)
-    put("IRt", mR * LR**2 / 12.0)
-    put("IRa", mR * 0.5**2 / 2.0)
-    phil = math.radians(R["level_angle_deg"])
-    f1, f2 = _rot(phil)
-    h = LR / 2 * f1 + np.array([0.0, -R["hoist_chain_m"]])  # F* -> H1 at the level pose
-    put("hx", h @ f1)
-    put("hy", h @ f2)
-    pb = np.array([0.0, -Bk["base_height_m"]])  # H1 -> base point at the level pose
-    put("px", pb @ f1)
-    put("py", pb @ f2)
+    _put(p, g=case["gravity_m_s2"])
+    house_com, B1 = _put_house(p, H)
+    B2, C1, Dc = _put_boom_and_sheave(p, Bm, S, B1)
+    _put(p, xB1=B1[0], yB1=B1[1], lc=D["chain_length_m"], mCh=D["chain_mass_kg"])
+    phil = _put_rigging_and_bucket(p, R, Bk)
     # digging: bucket base flat on the bank; the bank rises toward the machine at slope beta
     beta = math.radians(case["bank"]["slope_deg"])
     phi_dig = phil - beta
     bank_t = np.array([-math.cos(beta), math.sin(beta)])
     bank_n = np.array([math.sin(beta), math.cos(beta)])
-    thd0 = math.radians(D["initial_angle_deg"])
-    ld0 = D["initial_length_m"]
-    g0 = np.array([math.cos(thd0), -math.sin(thd0)])
-    F1 = np.array([xB1, yB1]) + (ld0 + D["chain_length_m"]) * g0
-    f1d, f2d = _rot(phi_dig)
-    Fs = F1 + LR / 2 * f1d
-    H1 = Fs + p[IDX["hx"]] * f1d + p[IDX["hy"]] * f2d
-    P0 = H1 + p[IDX["px"]] * f1d + p[IDX["py"]] * f2d
-    put("xA", P0[0])
-    put("yA", P0[1])
-    put("nbx", bank_n[0])
-    put("nby", bank_n[1])
-    # hoist rope from the sheave tangent point to E1 (E1 - D* = R(thh) (Rs, -sh))
-    E1 = F1 + LR * f1d
-    d = E1 - Dc
-    Rs = S["radius_m"]
-    sh0 = math.sqrt(max(d @ d - Rs**2, 1e-12))
-    thh0 = math.atan2(d[1], d[0]) - math.atan2(-sh0, Rs)
-    thh0 = (thh0 + math.pi) % (2 * math.pi) - math.pi
-    q0 = np.array([0.0, ld0, sh0, thd0, thh0, phi_dig])
+    q0, P0 = _digging_pose(p, D, R, S, B1, Dc, phi_dig)
+    _put(p, xA=P0[0], yA=P0[1], nbx=bank_n[0], nby=bank_n[1])
     lam = case["ropes"]["mass_per_m_kg"]
-    put("mG", lam * ld0)
-    put("mE", lam * sh0)
-    put("mH", Bk["tare_kg"])
+    _put(p, mG=lam * D["initial_length_m"], mE=lam * q0[2], mH=Bk["tare_kg"])
     fr = dict(case["friction"])
     fr["d_r"] = fr["d_c"] = case["ropes"]["diameter_m"]
     info = {
-        "fairlead_B1_m": [xB1, yB1],
+        "fairlead_B1_m": list(B1),
         "boom_foot_B2_m": B2.tolist(),
         "boom_point_C1_m": C1.tolist(),
         "sheave_centre_m": Dc.tolist(),
-        "house_com_m": [xBs, yBs],
+        "house_com_m": list(house_com),
         "bank_point_m": P0.tolist(),
     }
     return Machine(
@@ -177,3 +107,73 @@ def machine_from_case(case: dict) -> Machine:
         limits=dict(case["limits"]),
         info=info,
     )
+
+
+def _put(p: np.ndarray, **values: float) -> None:
+    """Set entries of the parameter vector by their names in ``derive.PARAMS``."""
+    for name, value in values.items():
+        p[IDX[name]] = value
+
+
+def _put_house(p: np.ndarray, H: dict) -> tuple[tuple[float, float], tuple[float, float]]:
+    """House mass and inertia; returns its centre B* and the fairlead B1."""
+    # centre B* at L11 from the swing axis; fairlead B1 = B* + (L1, -L2)
+    xBs = H["com_offset_m"]
+    yB1 = H["fairlead_height_m"]
+    xB1 = xBs + H["fairlead_forward_m"]
+    yBs = yB1 + H["fairlead_below_com_m"]
+    _put(p, mB=H["mass_kg"], xBs=xBs, yBs=yBs)
+    _put(p, B11=H["I11_kgm2"], B22=H["I22_kgm2"], B33=H["I33_kgm2"], B13=H["I13_kgm2"])
+    return (xBs, yBs), (xB1, yB1)
+
+
+def _put_boom_and_sheave(p: np.ndarray, Bm: dict, S: dict, B1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boom and boom-point sheave; returns the boom foot B2, the boom point C1 and the sheave centre D*."""
+    # foot B2 = B1 + L0 b2; tip C1 = B2 + (L5+L6) c1; sheave centre D* = C1 - L7 c2
+    xB1, yB1 = B1
+    q2 = math.radians(Bm["angle_deg"])
+    c1 = np.array([math.cos(q2), math.sin(q2)])
+    c2 = np.array([-math.sin(q2), math.cos(q2)])
+    B2 = np.array([xB1, yB1 + Bm["foot_above_fairlead_m"]])
+    Cs = B2 + Bm["com_from_foot_m"] * c1
+    C1 = B2 + Bm["length_m"] * c1
+    Dc = C1 - Bm["point_to_sheave_m"] * c2
+    _put(p, mC=Bm["mass_kg"], xCs=Cs[0], yCs=Cs[1], boom_ang=q2)
+    _put(p, **{"C" + k: Bm[f"I{k}_kgm2"] for k in ("11", "22", "33", "12", "13", "23")})
+    _put(p, mD=S["mass_kg"], xD=Dc[0], yD=Dc[1], Rs=S["radius_m"], Dax=S["I_axle_kgm2"], Ddi=S["I_diametral_kgm2"])
+    return B2, C1, Dc
+
+
+def _put_rigging_and_bucket(p: np.ndarray, R: dict, Bk: dict) -> float:
+    """Rigging body E1F1 and the bucket points in its frame; returns the level angle (rad)."""
+    # a slender body E1F1; bucket hangs hoist_chain_m below E1 at the level angle
+    LR, mR = R["length_m"], R["mass_kg"]
+    _put(p, LR=LR, mR=mR, IRt=mR * LR**2 / 12.0, IRa=mR * 0.5**2 / 2.0)
+    phil = math.radians(R["level_angle_deg"])
+    f1, f2 = _rot(phil)
+    h = LR / 2 * f1 + np.array([0.0, -R["hoist_chain_m"]])  # F* -> H1 at the level pose
+    pb = np.array([0.0, -Bk["base_height_m"]])  # H1 -> base point at the level pose
+    _put(p, hx=h @ f1, hy=h @ f2, px=pb @ f1, py=pb @ f2)
+    return phil
+
+
+def _digging_pose(p: np.ndarray, D: dict, R: dict, S: dict, B1, Dc: np.ndarray, phi_dig: float):
+    """Initial coordinates q0 (drag rope as the case sets it, bucket base flat on the bank) and
+    the bank point P0 under the bucket base."""
+    LR = R["length_m"]
+    thd0 = math.radians(D["initial_angle_deg"])
+    ld0 = D["initial_length_m"]
+    g0 = np.array([math.cos(thd0), -math.sin(thd0)])
+    F1 = np.array(B1) + (ld0 + D["chain_length_m"]) * g0
+    f1d, f2d = _rot(phi_dig)
+    Fs = F1 + LR / 2 * f1d
+    H1 = Fs + p[IDX["hx"]] * f1d + p[IDX["hy"]] * f2d
+    P0 = H1 + p[IDX["px"]] * f1d + p[IDX["py"]] * f2d
+    # hoist rope from the sheave tangent point to E1 (E1 - D* = R(thh) (Rs, -sh))
+    E1 = F1 + LR * f1d
+    d = E1 - Dc
+    Rs = S["radius_m"]
+    sh0 = math.sqrt(max(d @ d - Rs**2, 1e-12))
+    thh0 = math.atan2(d[1], d[0]) - math.atan2(-sh0, Rs)
+    thh0 = (thh0 + math.pi) % (2 * math.pi) - math.pi
+    return np.array([0.0, ld0, sh0, thd0, thh0, phi_dig]), P0

@@ -11,20 +11,24 @@ import json
 import math
 import os
 import shutil
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ropefem.cache import cache_root, check_entry, checked_cache, content_hash, seal, staged
 from ropefem.fsops import file_lock
 from ropefem.io import atomic_path, write_json
 from ropefem.progress import status
 
-from .centreline import Centreline, sampled_interlayer_clearances, sampled_layer_clearances, wire_arc_length
+from .centreline import Centreline, wire_points
 from .construction import Construction
+from .curved import curved_edges, p2_volumes
+from .mesh_info import mesh_info
 from .spec import GEOMETRY_VERSION
 
 __all__ = ["StrandMesh", "build_mesh", "mesh_key", "GEOMETRY_VERSION", "ALGORITHMS"]
@@ -126,6 +130,7 @@ def _sizes(cons: Construction, mesh: dict[str, Any]) -> dict[str, float]:
 
 
 def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[str, Any]:
+    # gmsh (and .build, which imports it) only when a mesh is built: see geometry/__init__.py
     import gmsh
 
     from .build import UNIT, build_model, sheave_geometry
@@ -174,8 +179,6 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     finally:
         gmsh.finalize()
     lap("extract_write_msh")
-    from .curved import curved_edges, p2_volumes
-
     curved = curved_edges(cons, cl, sg, data["X"], data["tris"])
     with atomic_path(out / "mesh_p2.npz") as tmp:
         with open(tmp, "wb") as fh:
@@ -193,7 +196,7 @@ def _mesh_into(case: dict[str, Any], out: Path, key: str, show: bool) -> dict[st
     for bid, name in enumerate(names):
         data["p2"]["volumes"][name] = float(vol_el[data["wire_id"] == bid].sum())
     lap("p2_volumes")
-    info = _info(case, cons, cl, sg, model, data, sizes, key)
+    info = mesh_info(case, cons, cl, sg, model, data, sizes, key)
     lap("clearances_info")
     info["time_s"] = round(time.perf_counter() - t_start, 2)
     info["time_phases_s"] = phases
@@ -259,7 +262,6 @@ def _contact_field(model, cons, cl, sg, sizes) -> int:
     import gmsh
 
     from .build import UNIT
-    from .centreline import wire_points
 
     F = gmsh.model.mesh.field
     pts = []
@@ -377,7 +379,6 @@ def _extract(model, cons: Construction) -> dict[str, Any]:
 
 def quadratic_mesh(m, p2_path: Path):
     """``skfem.MeshTet2`` from the linear ``MeshTet`` ``m`` and the curved mid-edge nodes."""
-    from scipy.spatial import cKDTree
     from skfem import MeshTet2
 
     data = np.load(p2_path)
@@ -409,8 +410,6 @@ def quadratic_mesh(m, p2_path: Path):
 
 def _msh_node_count(path: Path) -> int:
     """Number of nodes declared in a binary MSH 4.1 file's $Nodes header (cheap, no full read)."""
-    import struct
-
     with open(path, "rb") as fh:
         head = fh.read(1 << 16)
         while b"$Nodes\n" not in head:
@@ -439,120 +438,3 @@ def _write_vtu(path: Path, data: dict[str, Any]) -> None:
     )
     with atomic_path(path) as tmp:
         meshio.write(tmp, mesh, file_format="vtu")
-
-
-def _info(case, cons, cl, sg, model, data, sizes, key) -> dict[str, Any]:
-    """The content of mesh.json (the keys docs/geometry.md lists, plus docs/architecture.md extras)."""
-    sampled = {c["layer"]: c for c in sampled_layer_clearances(cons, cl)}
-    radial = {c["layer"]: c for c in sampled_interlayer_clearances(cons, cl)}
-    wires = []
-    for w in cons.wires:
-        arc = wire_arc_length(cl, w)
-        analytic = math.pi * w.radius_m**2 * arc
-        vol = data["volumes"][w.id]
-        n_el = int((data["wire_id"] == w.id).sum())
-        wires.append(
-            {
-                "id": w.id,
-                "name": w.name,
-                "layer": w.layer,
-                "index": w.index,
-                "direction": w.direction,
-                "diameter_m": w.diameter_m,
-                "lay_length_m": w.lay_length_m,
-                "lay_angle_rad": w.lay_angle_rad,
-                "helix_radius_m": w.helix_radius_m,
-                "phase_rad": w.phase_rad,
-                "length_m": arc,
-                "volume_m3": vol,
-                "analytic_volume_m3": analytic,
-                "cad_volume_m3": model.cad_volumes_m3[w.id],
-                "volume_rel_error": vol / analytic - 1.0,
-                "volume_p2_m3": data["p2"]["volumes"][w.name],
-                "volume_p2_rel_error": data["p2"]["volumes"][w.name] / analytic - 1.0,
-                "cad_volume_rel_error": model.cad_volumes_m3[w.id] / analytic - 1.0,
-                "n_elements": n_el,
-            }
-        )
-    layers = []
-    for L in cons.layers:
-        layers.append(
-            {
-                "layer": L.number,
-                "n_wires": L.n_wires,
-                "wire_diameter_m": L.wire_diameter_m,
-                "lay_length_m": L.lay_length_m,
-                "direction": L.direction,
-                "helix_radius_m": L.helix_radius_m,
-                "lay_angle_rad": L.lay_angle_rad,
-                "clearance_straight_m": L.clearance_m if L.n_wires > 1 else None,
-                "clearance_m": sampled[L.number]["clearance_m"] if L.number in sampled else None,
-                "interlayer_clearance_m": radial[L.number]["clearance_m"],
-            }
-        )
-    gaps = [x["clearance_m"] for x in layers if x["clearance_m"] is not None]
-    placement = dict(case["placement"])
-    if sg is not None:
-        placement.update(
-            {
-                "groove_radius_m": sg.groove_radius_m,
-                "sheave_bore_diameter_m": 2 * sg.bore_radius_m,
-                "pitch_radius_m": sg.pitch_radius_m,
-                "sheave_center_m": [0.0, 0.0, 0.0],
-                "sheave_axis": [0.0, 1.0, 0.0],
-                "groove_centre_radius_m": sg.groove_centre_radius_m,
-                "groove_bottom_radius_m": sg.groove_bottom_radius_m,
-                "rim_radius_m": sg.rim_radius_m,
-                "rim_width_m": sg.width_m,
-                "sector_start_rad": sg.start_rad,
-                "sector_angle_rad": sg.angle_rad,
-                "arc_start_m": cl.arc_start_m,
-                "arc_end_m": cl.arc_end_m,
-            }
-        )
-    info: dict[str, Any] = {
-        "hash": key,
-        "case": case.get("name", ""),
-        "construction": cons.label,
-        "source": cons.source,
-        "units": "SI (m, m^3, rad)",
-        "n_wires": cons.n_wires,
-        "n_bodies": cons.n_wires + (1 if sg is not None else 0),
-        "strand_length_m": cl.length_m,
-        "strand_diameter_m": 2 * cons.strand_radius_m,
-        "wires": wires,
-        "layers": layers,
-        "min_clearance_m": min(gaps) if gaps else None,
-        "min_interlayer_clearance_m": min(x["interlayer_clearance_m"] for x in layers) if layers else None,
-        "ends": {"end0": cl.end(0), "end1": cl.end(1)},
-        "placement": placement,
-        "mesh": dict(case["mesh"]),
-        "element_size_m": sizes,
-        "n_nodes": data["n_nodes"],
-        "n_elements": int(len(data["T"])),
-        "quality": {
-            "measure": "minSICN",
-            "min_sicn": float(data["sicn"].min()),
-            "mean_sicn": float(data["sicn"].mean()),
-        },
-        "max_volume_rel_error": max(abs(w["volume_rel_error"]) for w in wires),
-        "max_cad_volume_rel_error": max(abs(w["cad_volume_rel_error"]) for w in wires),
-        "quadratic_geometry": {
-            "file": "mesh_p2.npz",
-            "max_volume_rel_error": max(abs(w["volume_p2_rel_error"]) for w in wires),
-            "min_jacobian_ratio": data["p2"]["min_jacobian_ratio"],
-            "n_inverted": data["p2"]["n_inverted"],
-        },
-    }
-    if sg is not None:
-        n_sh = int((data["wire_id"] == cons.n_wires).sum())
-        info["sheave"] = {
-            "id": cons.n_wires,
-            "name": "sheave",
-            "layer": -1,
-            "n_elements": n_sh,
-            "volume_m3": data["volumes"][cons.n_wires],
-            "cad_volume_m3": model.sheave_cad_volume_m3,
-            "volume_p2_m3": data["p2"]["volumes"]["sheave"],
-        }
-    return info

@@ -21,7 +21,7 @@ import errno  # noqa: E402 - after the thread variables are set
 import importlib  # noqa: E402 - after the thread variables are set
 import sys  # noqa: E402 - after the thread variables are set
 
-from .schema import CaseError  # noqa: E402 - after the thread variables are set
+from .schema import CaseError, Refused  # noqa: E402 - after the thread variables are set
 
 #: errors of a full disk or quota
 _NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
-    except CaseError as exc:
+    except (CaseError, Refused) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

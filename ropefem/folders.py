@@ -8,7 +8,8 @@ Every command that writes a folder (``run``, ``mesh``, ``solve``, ``dynamics``, 
   file that changed since counts as the user's, except hard links of sealed cache files).
   ropefem writes only into a new or empty folder or one that carries the marker; a folder
   holding anything else is refused before any work (:func:`claim_output`) unless
-  ``overwrite=True``, and even then the files ropefem did not write are kept, never deleted.
+  ``overwrite=True``, and even then the files ropefem did not write are kept, never deleted
+  (the marker and the ownership scan are :mod:`ropefem.folder_marker`).
   The working directory, the home directory, ``/`` and any folder above the working directory
   are refused outright, and so is an output path that is itself a symbolic link.
 * **Staging and publishing.** The new folder is assembled under a temporary name beside the
@@ -19,18 +20,16 @@ Every command that writes a folder (``run``, ``mesh``, ``solve``, ``dynamics``, 
   by the next command that touches the folder (:func:`recover`).
 * **Removal.** ropefem removes only what it wrote: a folder it staged, the files a marker
   lists (unchanged since), and hard links of kept files that also stand in the new folder.
-* **Locking.** One process at a time writes an output folder; a second one is refused.
+* **Locking.** One process at a time writes an output folder; a second one is refused
+  (:mod:`ropefem.folder_locks`).
 * **Permissions.** Files and folders get the modes of the user's umask, like any file the user
   creates (temporary files start private; they are opened up before they are published).
 """
 
 from __future__ import annotations
 
-import fcntl
-import json
 import os
 import shutil
-import stat
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -38,7 +37,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .fsops import OLD_TAG, TMP_TAG, fault_point, file_mode, make_dir, private_tempdir_mode, same_inode, swap, walk
+from .folder_locks import LOCK_TAG, BusyError, drop_stale_lock, folder_lock
+from .folder_marker import MARKER, STAGING_FLAG, owned_files, read_marker, unowned_entries, write_marker
+from .fsops import OLD_TAG, TMP_TAG, fault_point, make_dir, private_tempdir_mode, same_inode, swap, walk
 from .io import write_json
 from .progress import status
 from .schema import CaseError
@@ -65,76 +66,10 @@ __all__ = [
     "min_free_bytes",
 ]
 
-#: marker file of every folder ropefem publishes (JSON: command, case, files)
-MARKER = ".ropefem.json"
-#: present in a staging folder until its marker is written: everything in it is ropefem's
-STAGING_FLAG = ".ropefem-staging"
-LOCK_TAG = ".ropefem-lock"
 #: lock file of a batch, inside its folder
 BATCH_LOCK = ".batch.lock"
 #: marker of a cache folder (ropefem.cache): never an output folder
 CACHE_MARKER = ".ropefem-cache.json"
-
-
-class BusyError(CaseError):
-    """Another ropefem process is writing the same folder."""
-
-
-# ----------------------------------------------------------------------------- scanning
-
-
-def _stamp(path: Path) -> list[int]:
-    st = path.lstat()
-    return [st.st_size, st.st_mtime_ns]
-
-
-def _listing(path: Path) -> list[int]:
-    """A file's marker entry: size, mtime (ns), and for a hard link of a cached file its inode."""
-    st = path.lstat()
-    return [st.st_size, st.st_mtime_ns, int(st.st_ino) if st.st_nlink > 1 else 0]
-
-
-def read_marker(folder: Path) -> dict[str, Any] | None:
-    """The marker of ``folder`` (None when absent or not ropefem's)."""
-    path = folder / MARKER
-    try:
-        if not stat.S_ISREG(path.lstat().st_mode):
-            return None
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError):
-        return None
-    if not isinstance(data, dict) or data.get("tool") != "ropefem" or not isinstance(data.get("files", {}), dict):
-        return None
-    return data
-
-
-def _owned(folder: Path, marker: dict[str, Any] | None) -> set[str]:
-    """Files of ``folder`` that ropefem wrote and nobody changed since (size and mtime as listed)."""
-    if marker is None:
-        return set()
-    owned = {MARKER}
-    for rel, st in marker.get("files", {}).items():
-        try:
-            # a file shared with the cache (hard link) is owned by being listed: the cache's seal
-            # guards its content, and a damaged cache entry must not block the run that repairs it
-            now = (folder / rel).lstat()
-            same = [now.st_size, now.st_mtime_ns] == list(st[:2])
-            linked = len(st) > 2 and st[2] and int(now.st_ino) == int(st[2])  # still that cache link
-            if same or linked:
-                owned.add(rel)
-        except (OSError, TypeError):
-            continue
-    return owned
-
-
-def _foreign(folder: Path) -> tuple[list[str], list[str], dict[str, Any] | None]:
-    """(entries ropefem did not write, folders holding none of ropefem's files, marker)."""
-    marker = read_marker(folder)
-    owned = _owned(folder, marker)
-    files, dirs = walk(folder)
-    foreign = [f for f in files if f not in owned]
-    keep_dirs = [d for d in dirs if not any(o.startswith(d + "/") for o in owned)]
-    return foreign, keep_dirs, marker
 
 
 # ----------------------------------------------------------------------------- claiming
@@ -284,7 +219,7 @@ def claim_output(
     claim = OutputClaim(path=final, command=command, overwrite=overwrite, option=option)
     if not final.exists():
         return claim
-    foreign, _, marker = _foreign(final)
+    foreign, _, marker = unowned_entries(final)
     clash = [f for f in foreign if f.split("/", 1)[0] in set(writes)]
     if clash:
         raise CaseError(
@@ -304,73 +239,6 @@ def claim_output(
     return claim
 
 
-# ----------------------------------------------------------------------------- locking
-
-
-def _is_open_file(path: Path, fd: int) -> bool:
-    """Whether ``path`` still names the file open as ``fd`` (a lock file may be removed and made
-    anew by another process between our open and our flock)."""
-    try:
-        return os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
-    except FileNotFoundError:
-        return False
-
-
-@contextmanager
-def _folder_lock(final: Path, option: str) -> Iterator[None]:
-    """Exclusive, non-blocking lock of ``final`` (a lock file beside it, removed afterwards)."""
-    path = final.parent / f".{final.name}{LOCK_TAG}"
-    while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            raise BusyError(
-                option,
-                str(final),
-                "a folder no other ropefem process is writing",
-                "another ropefem process is writing this folder",
-            ) from None
-        if _is_open_file(path, fd):  # the holder before us may have removed it: then lock the new one
-            break
-        os.close(fd)
-    try:
-        yield
-    finally:
-        try:
-            os.unlink(path)
-        finally:
-            os.close(fd)
-
-
-@contextmanager
-def folder_lock(final: Path, option: str = "--out") -> Iterator[None]:
-    """The output folder's lock (non-blocking; :class:`BusyError` while another process holds it)."""
-    with _folder_lock(final, option):
-        yield
-
-
-def drop_stale_lock(path: Path) -> bool:
-    """Remove the folder lock file ``path`` if no process holds it (a killed writer's); True if removed."""
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_NOFOLLOW)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        return False
-    try:
-        if _is_open_file(path, fd):
-            os.unlink(path)
-            return True
-        return False
-    finally:
-        os.close(fd)
-
-
 # ----------------------------------------------------------------------------- publishing
 
 
@@ -380,24 +248,6 @@ def _new_staging(final: Path) -> Path:
     private_tempdir_mode(tmp)
     (tmp / STAGING_FLAG).touch()
     return tmp
-
-
-def _write_marker(tmp: Path, claim: OutputClaim, info: dict[str, Any]) -> None:
-    from . import __version__
-
-    files, _ = walk(tmp)
-    listed = {f: _listing(tmp / f) for f in files if f not in (STAGING_FLAG, MARKER)}
-    write_json(
-        tmp / MARKER,
-        {
-            "tool": "ropefem",
-            "version": __version__,
-            "command": claim.command,
-            **info,
-            "files": listed,
-            "kept": sorted(claim.keep),
-        },
-    )
 
 
 def _link_kept(final: Path, tmp: Path, keep: Sequence[str], keep_dirs: Sequence[str], option: str) -> None:
@@ -440,7 +290,7 @@ def discard(old: Path, final: Path) -> list[str]:
     if (old / STAGING_FLAG).exists():  # never published, holds only ropefem's files
         shutil.rmtree(old, ignore_errors=True)
         return []
-    owned = _owned(old, read_marker(old))
+    owned = owned_files(old, read_marker(old))
     files, dirs = walk(old)
     left = []
     for rel in files:
@@ -499,16 +349,16 @@ def output_folder(claim: OutputClaim, **info: Any) -> Iterator[Path]:
     """
     final = claim.path
     make_dir(final.parent)
-    with _folder_lock(final, claim.option):
+    with folder_lock(final, claim.option):
         recover(final)
         if final.exists() or final.is_symlink():  # check again under the lock: another process may have written it
             claim = claim_output(final, claim.command, overwrite=claim.overwrite, option=claim.option)
         tmp = _new_staging(final)
         try:
             yield tmp
-            keep, keep_dirs = _foreign(final)[:2] if final.exists() else ([], [])
+            keep, keep_dirs = unowned_entries(final)[:2] if final.exists() else ([], [])
             claim.keep = keep
-            _write_marker(tmp, claim, info)
+            write_marker(tmp, claim.command, claim.keep, info)
             (tmp / STAGING_FLAG).unlink()
             if keep or keep_dirs:
                 _link_kept(final, tmp, keep, keep_dirs, claim.option)
@@ -550,7 +400,7 @@ def recover_leftovers(parent: Path) -> None:
                 names.add(p.name[1 : p.name.index(tag)])
     for name in sorted(names):
         try:
-            with _folder_lock(parent / name, "--out"):
+            with folder_lock(parent / name, "--out"):
                 recover(parent / name)
         except BusyError:  # a live process is writing it: its staging folder is not a leftover
             continue

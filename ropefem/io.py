@@ -8,6 +8,8 @@ POSIX within one filesystem).  Published files get the mode the user's umask giv
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 import tempfile
 from collections.abc import Iterator
@@ -15,7 +17,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "write_text", "write_json", "canonical_json", "file_mode", "dir_mode"]
+__all__ = [
+    "atomic_path",
+    "write_text",
+    "write_json",
+    "canonical_json",
+    "round_significant",
+    "file_mode",
+    "dir_mode",
+]
 
 
 def _umask() -> int:
@@ -69,6 +79,22 @@ def write_text(target: str | os.PathLike, text: str) -> Path:
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(target)
+
+
+def round_significant(x: Any, digits: int = 7) -> Any:
+    """``x`` with every float rounded to ``digits`` significant digits and non-finite floats as
+    None (nested dicts, lists, tuples; numpy scalars become Python numbers): results files then
+    hold the same bytes run to run although the last bits of a solve vary with summation order."""
+    if isinstance(x, dict):
+        return {k: round_significant(v, digits) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [round_significant(v, digits) for v in x]
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):  # numpy scalars register as numbers
+        return x
+    if isinstance(x, numbers.Integral):
+        return int(x)
+    v = float(x)
+    return float(f"{v:.{digits}g}") if math.isfinite(v) else None
 
 
 def canonical_json(obj: Any) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Iterable
 from typing import Any
 
@@ -60,14 +61,12 @@ class stage:
         self.seconds = 0.0
 
     def __enter__(self) -> stage:
-        import time
 
         self._t0 = time.perf_counter()
         status(f"{self.prefix}{self.name} ...")
         return self
 
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
-        import time
 
         self.seconds = time.perf_counter() - self._t0
         if exc_type is None:

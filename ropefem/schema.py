@@ -19,6 +19,7 @@ from typing import Any
 
 __all__ = [
     "CaseError",
+    "Refused",
     "REQUIRED",
     "Num",
     "Int",
@@ -40,6 +41,16 @@ class CaseError(ValueError):
         self.path, self.value, self.allowed, self.problem = path, value, allowed, problem
         shown = _short(value)
         super().__init__(f"{path or '<case>'}: {problem} {shown}; allowed: {allowed}")
+
+
+class Refused(RuntimeError):
+    """The command cannot go ahead now although its input is valid - a folder another ropefem
+    process is writing, a scheduler that does not answer: one line naming the option, its value,
+    what would be needed and why (CLI exit 2, nothing written)."""
+
+    def __init__(self, path: str, value: Any, allowed: str, problem: str):
+        self.path, self.value, self.allowed, self.problem = path, value, allowed, problem
+        super().__init__(f"{path}: {problem} {_short(value)}; needs: {allowed}")
 
 
 def _short(value: Any, limit: int = 60) -> str:

@@ -166,6 +166,7 @@ class FakeSolution:
             "flags": ["yield exceeded"] if sigma * 1.3 > case["material"]["yield_strength_Pa"] else [],
         }
         self.timings = {"solve": 0.01}
+        self.start = None  # no warm start between fake levels
 
     def write(self, out_dir: Path) -> None:
         out_dir = Path(out_dir)
@@ -176,9 +177,25 @@ class FakeSolution:
         write_json(out_dir / "timings.json", self.timings)
 
 
-def solve_case(
-    case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True, warm: dict | None = None
-) -> FakeSolution:
+class FakeProblem:
+    """Stands in for ``ropefem.fem.problem.Problem``: ``solve(force)`` is the fake solve."""
+
+    def __init__(self, case: dict, mesh: FakeMesh):
+        self.case, self.mesh = case, mesh
+
+    def solve(self, axial_force_N: float | None = None, start: object = None, progress: bool = True) -> FakeSolution:
+        return solve_case(self.case, self.mesh, axial_force_N)
+
+
+def build_problem(case: dict, mesh: FakeMesh, progress: bool = True) -> FakeProblem:
+    return FakeProblem(case, mesh)
+
+
+def write_solution(sol: FakeSolution, folder: Path, vtu: bool = True) -> None:
+    sol.write(folder)
+
+
+def solve_case(case: dict, mesh: FakeMesh, axial_force_N: float | None = None, progress: bool = True) -> FakeSolution:
     force = float(axial_force_N if axial_force_N is not None else case["load"]["axial_force_N"])
     fake_dir = os.environ.get("ROPEFEM_FAKE_DIR")
     if fake_dir:
@@ -221,7 +238,8 @@ STAGES = {
     "load_machine_case": load_machine_case,
     "simulate": simulate,
     "build_mesh": build_mesh,
-    "solve_case": solve_case,
+    "build_problem": build_problem,
+    "write_solution": write_solution,
     "load_levels": load_levels,
     "assess": assess,
 }

@@ -9,8 +9,8 @@ import sys
 import pytest
 
 from ropefem.case import load_case
-from ropefem.fem.testing import TINY_1X6_TOML
 from ropefem.schema import CaseError
+from ropefem.verification.cases import TINY_1X6_TOML
 
 CASE = TINY_1X6_TOML
 

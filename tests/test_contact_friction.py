@@ -25,11 +25,12 @@ import numpy as np
 import pytest
 
 from ropefem.fem.contact import assemble_operator
-from ropefem.fem.friction import SLIP, STICK, build_friction, mu_per_row, solve_frictional
-from ropefem.fem.friction_cases import block_controls, block_on_plane, cattaneo_cylinders
-from ropefem.fem.newton import solve_contact
+from ropefem.fem.friction import SLIP, STICK, build_friction, mu_per_row
+from ropefem.fem.frictional import solve_frictional
+from ropefem.fem.newton import NewtonOptions, solve_contact
 from ropefem.fem.solvers import get_solver
-from ropefem.fem.testing import TINY_1X6_TOML
+from ropefem.verification.cases import TINY_1X6_TOML
+from ropefem.verification.friction_cases import block_controls, block_on_plane, cattaneo_cylinders
 
 A = 1e-3  # block edge (m)
 MU = 0.12  # seed's wire-wire value
@@ -45,7 +46,13 @@ def test_full_slip_tangential_reaction_is_mu_N():
     # deformation ~ 0.16 um) in three increments
     path = [(1.0, {"press": N, "drag": 0.0})] + [(1.0, {"press": N, "drag": v}) for v in (0.5e-6, 1e-6, 2e-6)]
     res = solve_frictional(
-        b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "displacement"), path=path, rtol=1e-10
+        b["K"],
+        np.zeros(b["basis"].N),
+        b["op"],
+        fr,
+        block_controls(b, "displacement"),
+        path=path,
+        options=NewtonOptions(rtol=1e-10),
     )
     assert res.converged and all(i["iterations"] <= 15 for i in res.increments)
     pressed = res.pressure > 0
@@ -63,7 +70,13 @@ def test_stick_below_mu_N_has_no_slip_and_the_bonded_response():
     fr = build_friction(b["op"], MU)
     path = [(1.0, {"press": N, "drag": 0.0}), (1.0, {"press": N, "drag": Q})]
     res = solve_frictional(
-        b["K"], np.zeros(b["basis"].N), b["op"], fr, block_controls(b, "force"), path=path, rtol=1e-10
+        b["K"],
+        np.zeros(b["basis"].N),
+        b["op"],
+        fr,
+        block_controls(b, "force"),
+        path=path,
+        options=NewtonOptions(rtol=1e-10),
     )
     assert res.converged
     pressed = res.pressure > 0
@@ -83,7 +96,7 @@ def test_stick_below_mu_N_has_no_slip_and_the_bonded_response():
         build_friction(none, MU),
         block_controls(b, "force", fixed=np.concatenate([b["top"], b["bot"]])),
         path=[(1.0, {"press": N, "drag": Q})],
-        rtol=1e-12,
+        options=NewtonOptions(rtol=1e-12),
     )
     u_b, u_s = bonded.amplitudes["drag"], res.amplitudes["drag"]
     # the penalty interface adds compliance (u_s > u_b: 4.8 % with the default factor 10, mostly
@@ -98,7 +111,7 @@ def test_stick_below_mu_N_has_no_slip_and_the_bonded_response():
         build_friction(b100["op"], MU),
         block_controls(b100, "force"),
         path=path,
-        rtol=1e-10,
+        options=NewtonOptions(rtol=1e-10),
     )
     u_s100 = res100.amplitudes["drag"]
     assert res100.converged and np.all(res100.status == STICK)
@@ -112,9 +125,9 @@ def test_mu_zero_recovers_frictionless():
     N = 100e6 * A * A
     ctl = block_controls(b, "displacement")
     ctl.value = [N, 1e-6]
-    ref = solve_contact(b["K"], np.zeros(b["basis"].N), b["op"], ctl, get_solver("direct"), rtol=1e-12)
+    ref = solve_contact(b["K"], np.zeros(b["basis"].N), b["op"], ctl, get_solver("direct"), NewtonOptions(rtol=1e-12))
     fr = build_friction(b["op"], 0.0)
-    res = solve_frictional(b["K"], np.zeros(b["basis"].N), b["op"], fr, ctl, steps=2, rtol=1e-12)
+    res = solve_frictional(b["K"], np.zeros(b["basis"].N), b["op"], fr, ctl, steps=2, options=NewtonOptions(rtol=1e-12))
     assert ref.converged and res.converged
     assert np.linalg.norm(res.u - ref.u) <= 1e-8 * np.linalg.norm(ref.u)
     assert np.abs(res.traction).max() == 0.0
@@ -190,8 +203,8 @@ def test_strand_with_seed_friction_stays_close_to_frictionless(tmp_path):
     p1.write_text(STRAND + "[contact]\nfriction = true\nfriction_load_steps = 2\n")
     c0, c1 = load_case(p0), load_case(p1)
     mesh = build_mesh(c0, cache_dir=tmp_path / "cache", progress=False)
-    r0 = solve_case(c0, mesh, progress=False).results
-    r1 = solve_case(c1, mesh, progress=False).results
+    r0 = solve_case(c0, mesh, progress=False).results.to_json()
+    r1 = solve_case(c1, mesh, progress=False).results.to_json()
     assert r0["converged"] and r1["converged"]
     assert r1["reaction_force_N"] == pytest.approx(20000.0, rel=1e-9)
     assert sum(w["axial_force_N"] for w in r1["wires"]) == pytest.approx(20000.0, rel=0.01)

@@ -62,7 +62,7 @@ def test_quadrature_and_p2_trace_reproduce_quadratic_field():
 
 
 def test_outward_normals_and_sag_of_a_cylinder():
-    from ropefem.fem.testing import rod_mesh
+    from ropefem.verification.meshes import rod_mesh
 
     r = 1e-3
     m = rod_mesh(r, 4e-3, 0.5e-3)
@@ -84,7 +84,7 @@ def test_outward_normals_and_sag_of_a_cylinder():
 
 
 def test_find_pairs_master_slave_rule():
-    from ropefem.fem.testing import classify_boundary, hertz_cylinders_mesh
+    from ropefem.verification.meshes import classify_boundary, hertz_cylinders_mesh
 
     m = hertz_cylinders_mesh(1e-3, 0.1e-3, 0.1e-3, 0.3e-3, 0.2e-3)
     bd = classify_boundary(

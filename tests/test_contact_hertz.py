@@ -10,10 +10,10 @@ from skfem import Basis, ElementTetP2, ElementVector
 
 from ropefem.fem.assembly import elasticity_matrix
 from ropefem.fem.contact import Surface, assemble_operator, build_pair
-from ropefem.fem.newton import Controls, solve_contact
+from ropefem.fem.newton import Controls, NewtonOptions, solve_contact
 from ropefem.fem.solvers import get_solver
-from ropefem.fem.testing import hertz_boundaries, hertz_cylinders_mesh
 from ropefem.reference.hertz import line_contact
+from ropefem.verification.meshes import hertz_boundaries, hertz_cylinders_mesh
 
 R, E, NU, T = 10e-3, 200e9, 0.3, 0.05e-3
 B_TARGET = 0.2e-3  # load chosen so that b = 0.2 mm = R / 50 (Hertz: b << R)
@@ -39,7 +39,7 @@ def hertz_solution():
     mode[d(bd["tflat"], "u^2")] = -1.0  # rigid plate pushing the top body down
     F = P * T / 2  # half model (x >= 0)
     ctl.add("press", mode, "force", F)
-    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=30, rtol=1e-8)
+    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(max_iter=30, rtol=1e-8))
     return dict(P=P, F=F, res=res, op=op, rows=rows, basis=basis, K=K, m=m)
 
 

@@ -17,9 +17,11 @@ from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, MeshTet
 from ropefem.fem.assembly import elasticity_matrix
 from ropefem.fem.contact import Surface, assemble_operator, build_pair
 from ropefem.fem.contact_solvers import ContactAMGSolver, body_aggregates, node_bodies
-from ropefem.fem.newton import Controls, restrict_problem, solve_contact, solve_contact_nested
+from ropefem.fem.controls import Controls
+from ropefem.fem.newton import NewtonOptions, WarmStart, solve_contact
+from ropefem.fem.newton_nested import restrict_problem, solve_contact_nested
 from ropefem.fem.solvers import get_solver, p1_to_p2_prolongation, rigid_body_modes
-from ropefem.fem.testing import rod_mesh
+from ropefem.verification.meshes import rod_mesh
 
 R, L, H, E, NU, GAP = 1e-3, 8e-3, 0.65e-3, 200e9, 0.3, 1e-7
 FORCE_N = 200.0
@@ -64,7 +66,7 @@ def solved(bars):
     out = {}
     for order in (1, 2):
         basis, K, op, ctl = _problem(bars, order)
-        ref = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8)
+        ref = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(rtol=1e-8))
         out[order] = (basis, K, op, ctl, ref)
     return out
 
@@ -93,7 +95,7 @@ def test_contact_amg_matches_superlu(bars, solved, order):
     f = np.zeros(basis.N)
     nb = node_bodies(bars["m"].t, bars["body_elem"], bars["m"].p.shape[1])
     solver = ContactAMGSolver(node_body=nb, B=rigid_body_modes(basis), basis=basis, rtol=1e-10)
-    res = solve_contact(K, f, op, ctl, solver, rtol=1e-8, loose_rtol=1e-4, bordered=True)
+    res = solve_contact(K, f, op, ctl, solver, NewtonOptions(rtol=1e-8, loose_rtol=1e-4, bordered=True))
     _check_same(res, ref)
     # force balance: the plate force reaches the clamps (sum of y reactions at x = 0 = -F)
     assert res.reactions["push"] == pytest.approx(FORCE_N, rel=1e-8)
@@ -117,7 +119,7 @@ def test_restriction_is_the_p1_problem_and_nesting_gives_the_p2_answer(bars, sol
     B = rigid_body_modes(basis2)
     s2 = ContactAMGSolver(node_body=nb, B=B, P=P, rtol=1e-10)
     s1 = ContactAMGSolver(node_body=nb, B=B[: P.shape[1]], rtol=1e-10)
-    res = solve_contact_nested(K2, np.zeros(basis2.N), op2, ctl2, s2, P, s1, rtol=1e-8, loose_rtol=1e-4)
+    res = solve_contact_nested(K2, np.zeros(basis2.N), op2, ctl2, s2, P, s1, NewtonOptions(rtol=1e-8, loose_rtol=1e-4))
     _check_same(res, ref)
     assert res.predictor_iterations >= 1 and any(h.get("stage") == "P1" for h in res.history)
 
@@ -145,12 +147,12 @@ def test_warm_start_from_another_load_level(bars, solved):
     nb = node_bodies(bars["m"].t, bars["body_elem"], bars["m"].p.shape[1])
     solver = ContactAMGSolver(node_body=nb, B=rigid_body_modes(basis), rtol=1e-10)
     f = np.zeros(basis.N)
-    first = solve_contact(K, f, op, ctl, solver, rtol=1e-8, loose_rtol=1e-4)
+    first = solve_contact(K, f, op, ctl, solver, NewtonOptions(rtol=1e-8, loose_rtol=1e-4))
     assert len(first.columns) == 1
     ctl2 = Controls(fixed=ctl.fixed, modes=ctl.modes, names=ctl.names, kind=ctl.kind, value=[1.5 * FORCE_N])
-    ref = solve_contact(K, f, op, ctl2, get_solver("direct"), rtol=1e-8)
+    ref = solve_contact(K, f, op, ctl2, get_solver("direct"), NewtonOptions(rtol=1e-8))
     res = solve_contact(
-        K, f, op, ctl2, solver, rtol=1e-8, loose_rtol=1e-4, init_active=first.active, init_columns=first.columns
+        K, f, op, ctl2, solver, NewtonOptions(rtol=1e-8, loose_rtol=1e-4), start=WarmStart(first.active, first.columns)
     )
     _check_same(res, ref)
     assert res.reactions["push"] == pytest.approx(1.5 * FORCE_N, rel=1e-8)
@@ -170,17 +172,24 @@ def test_penalty_path_gives_the_same_answer(bars, solved, order):
         op,
         ctl,
         get_solver("direct"),
-        rtol=1e-8,
-        penalty_path=(0.1, 0.3),
+        NewtonOptions(rtol=1e-8, penalty_path=(0.1, 0.3)),
         progress=lambda rec: seen.append(rec.get("penalty_scale", 1.0)),
     )
     _check_same(res, ref)
     assert np.array_equal(op.eps, eps)  # the caller's operator is untouched
     assert seen[:2] == [0.1, 0.3] and res.iterations >= 3 and set(seen[2:]) == {1.0}
     # a warm start ignores the path: same steps as without it
-    a = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active)
+    a = solve_contact(
+        K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(rtol=1e-8), start=WarmStart(ref.active)
+    )
     b = solve_contact(
-        K, np.zeros(basis.N), op, ctl, get_solver("direct"), rtol=1e-8, init_active=ref.active, penalty_path=(0.1, 0.3)
+        K,
+        np.zeros(basis.N),
+        op,
+        ctl,
+        get_solver("direct"),
+        NewtonOptions(rtol=1e-8, penalty_path=(0.1, 0.3)),
+        start=WarmStart(ref.active),
     )
     assert a.iterations == b.iterations and np.array_equal(a.u, b.u)
 
@@ -192,9 +201,14 @@ def test_first_contact_rule_gives_the_same_answer(bars, solved, order):
     ``_check_same``), as it does with the rule switched off."""
     basis, K, op, ctl, ref = solved[order]
     f = np.zeros(basis.N)
-    on = solve_contact(K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0)
+    on = solve_contact(K, f, op, ctl, get_solver("direct"), NewtonOptions(rtol=1e-8, init_active_tol_m=-1.0))
     off = solve_contact(
-        K, f, op, ctl, get_solver("direct"), rtol=1e-8, init_active_tol_m=-1.0, first_contact_fraction=None
+        K,
+        f,
+        op,
+        ctl,
+        get_solver("direct"),
+        NewtonOptions(rtol=1e-8, init_active_tol_m=-1.0, first_contact_fraction=None),
     )
     _check_same(on, ref)
     _check_same(off, ref)

@@ -166,11 +166,13 @@ def test_cli_happy_path_with_stand_in_stages(tmp_path, monkeypatch):
     case_path = _write_case(tmp_path, '[duty_cycle]\nloads_csv = "loads.csv"\n')
     fe = _linear_fe(load_case(case_path))
     monkeypatch.setattr(geometry, "build_mesh", lambda case, cache_dir=None, progress=True: None, raising=False)
+    from ropefem.fem.results import FEResults
+
+    def solve(axial_force_N=None, start=None, progress=True):
+        return SimpleNamespace(results=FEResults.from_json(fe(axial_force_N)), start=None)
+
     monkeypatch.setattr(
-        ropefem.fem,
-        "solve_case",
-        lambda case, mesh, axial_force_N=None, progress=True, warm=None: SimpleNamespace(results=fe(axial_force_N)),
-        raising=False,
+        ropefem.fem, "build_problem", lambda case, mesh, progress=True: SimpleNamespace(solve=solve), raising=False
     )
     out = tmp_path / "out"
     assert main(["fatigue", str(case_path), "--out", str(out), "--quiet"]) == 0

@@ -101,10 +101,10 @@ def test_transfer_with_real_fe_solve(tmp_path):
     )
     mesh = build_mesh(case, cache_dir=tmp_path / "cache", progress=False)  # not the shared cache
     levels = [4e3, 16e3, 28e3, 40e3]
-    sols = {T: fem.solve_case(case, mesh, axial_force_N=T, progress=False).results for T in levels}
+    sols = {T: fem.solve_case(case, mesh, axial_force_N=T, progress=False).results.to_json() for T in levels}
     tr = StressTransfer.from_solutions(sols)
     T_mid = 22e3
-    direct = fem.solve_case(case, mesh, axial_force_N=T_mid, progress=False).results
+    direct = fem.solve_case(case, mesh, axial_force_N=T_mid, progress=False).results.to_json()
     for measure in ("max_von_mises_Pa", "axial_force_N", "max_principal_Pa"):
         assert all(measure in w for w in direct["wires"]), f"FE results lack {measure} (docs/architecture.md)"
         got = tr(measure, np.array([T_mid]))[0]

@@ -23,7 +23,7 @@ from geometry import build_mesh  # noqa: E402 - after importorskip("gmsh")
 from geometry.construction import Construction  # noqa: E402 - after importorskip("gmsh")
 from ropefem.case import load_case  # noqa: E402 - after importorskip("gmsh")
 from ropefem.cli import main as cli_main  # noqa: E402 - after importorskip("gmsh")
-from ropefem.fem.testing import UJ_1X6_STRAND_TOML  # noqa: E402 - after importorskip("gmsh")
+from ropefem.verification.cases import UJ_1X6_STRAND_TOML  # noqa: E402 - after importorskip("gmsh")
 
 STRAND = UJ_1X6_STRAND_TOML
 

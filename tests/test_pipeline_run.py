@@ -94,7 +94,7 @@ def test_missing_stage_is_a_clear_message(fakes, tmp_path, monkeypatch, capsys):
     import ropefem.pipeline as pl
 
     monkeypatch.setenv("ROPEFEM_STAGES", "")
-    monkeypatch.setitem(pl.STAGES, "solve_case", "ropefem.fem.not_written_yet:solve_case")
+    monkeypatch.setitem(pl.STAGES, "build_problem", "ropefem.fem.not_written_yet:build_problem")
     out = tmp_path / "out"
     rc = main(["run", str(DATA / "tiny.toml"), "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip()

@@ -72,7 +72,7 @@ def test_strand_stiffness_and_core_share(tmp_path, end_rotation):
     case["solver"].update(order=order, linear_solver="direct")
     case["load"]["end_rotation"] = end_rotation
     mesh = build_mesh(case, cache_dir=tmp_path, progress=False)
-    r = solve_case(case, mesh, axial_force_N=FORCE_N, progress=False).results
+    r = solve_case(case, mesh, axial_force_N=FORCE_N, progress=False).results.to_json()
     assert r["converged"] and r["newton_iterations"] <= 15
     strand = costello_on_mesh(case, mesh.info)
     k_fe = FORCE_N / r["axial_strain_mid"]

@@ -29,7 +29,7 @@ def test_seed_strand_85kN_wire_forces_vs_costello(tmp_path):
     case["load"]["end_rotation"] = "fixed"
     case["placement"]["length_m"] = 0.1
     mesh = build_mesh(case, cache_dir=tmp_path, progress=False)
-    r = solve_case(case, mesh, axial_force_N=85e3, progress=False).results
+    r = solve_case(case, mesh, axial_force_N=85e3, progress=False).results.to_json()
     assert r["converged"]
     w = mesh.info["wires"]
     ref = SimpleStrand(

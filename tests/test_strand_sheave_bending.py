@@ -32,11 +32,11 @@ from skfem import Basis, ElementTetP2, ElementVector
 
 from ropefem.fem.assembly import elasticity_matrix
 from ropefem.fem.contact import RigidCylinder, Surface, assemble_operator, build_rigid
-from ropefem.fem.newton import Controls, solve_contact
+from ropefem.fem.newton import Controls, NewtonOptions, solve_contact
 from ropefem.fem.post import quadrature, stresses
 from ropefem.fem.solvers import get_solver
-from ropefem.fem.testing import classify_boundary, rod_mesh
 from ropefem.reference.rods import bending_stress_helical, bending_stress_straight
+from ropefem.verification.meshes import classify_boundary, rod_mesh
 
 E, NU = 200e9, 0.3
 r, L, rho = 2e-3, 60e-3, 298e-3
@@ -76,7 +76,7 @@ def test_wire_over_sheave_bending_stress(wire, beta_deg):
     mode = np.zeros(basis.N)
     mode[uy] = -1.0
     ctl.add("push", mode, "displacement", delta)
-    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), max_iter=40, rtol=1e-8)
+    res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), NewtonOptions(max_iter=40, rtol=1e-8))
     assert res.converged
     q = quadrature(basis, 2)
     sig = stresses(basis, res.u, E, NU, 2)

@@ -6,7 +6,7 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
-from ..schema import CaseError
+from ..schema import Refused
 
 #: malloc setting of the local workers (and of the benchmark's serial run): transparent huge
 #: pages for glibc's heap.  SuperLU allocates its factors with malloc on every Newton step; with
@@ -80,7 +80,7 @@ def dask_setup(worker: Any = None) -> None:
             get_stage(name)
         except Exception:  # noqa: BLE001 - the case itself reports a missing stage
             pass
-    if "solve_case" in names:
+    if "build_problem" in names:
         # the FE stage's lazy imports and numba kernel loads (~0.9 s of a first case), done
         # while the client still builds the meshes (the workers wait for them anyway). Measured,
         # 8 x 18 s cases: the first case of each worker then costs what the others do and the
@@ -105,7 +105,7 @@ def _client(
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
-            raise CaseError(
+            raise Refused(
                 "--scheduler",
                 scheduler,
                 "a running dask scheduler (dask scheduler; dask worker ADDRESS)",

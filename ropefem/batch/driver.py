@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..folders import BATCH_LOCK, check_apart, claim_batch_folder, recover_leftovers
+from ..cache import cache_root, checked_cache
+from ..folders import BATCH_LOCK, BusyError, check_apart, claim_batch_folder, recover_leftovers
 from ..io import write_json
-from ..schema import CaseError
+from ..pipeline import check_stages, mesh_key, required_stages
+from ..progress import progress as bar
+from ..progress import status as say
 from .cluster import _client, _close, _task_error
 from .manifest import _manifest_append, case_status
 from .prebuild import _prebuild
@@ -25,14 +30,13 @@ from .task import execute_case
 
 @contextmanager
 def _batch_lock(out_root: Path) -> Iterator[None]:
-    import fcntl
 
     fh = open(out_root / BATCH_LOCK, "a+")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         fh.close()
-        raise CaseError(
+        raise BusyError(
             "--out",
             str(out_root),
             "a folder no other ropefem batch is using",
@@ -79,8 +83,6 @@ def run_batch(
     history and the meshes are built into the cache (:func:`_prebuild`), so the workers start
     solving at once instead of one meshing while the other waits on its lock.
     """
-    from ..cache import cache_root, checked_cache
-    from ..pipeline import check_stages, required_stages
 
     t0 = time.perf_counter()
     for case in batch.cases[:1]:
@@ -96,8 +98,6 @@ def run_batch(
         if scheduler:
             client, cluster = _client(scheduler, workers, dashboard, batch.retries)
         else:
-            from concurrent.futures import ThreadPoolExecutor
-
             names = required_stages(batch.cases[0], batch.stages)
             env = dict(os.environ)  # before the nannies add the worker settings to it
             with ThreadPoolExecutor(1, thread_name_prefix="ropefem-cluster") as ex:
@@ -143,7 +143,6 @@ def _order(batch: Batch, pending: Sequence[int]) -> list[int]:
     kept: case costs are not known in advance, and the scheduler hands each free worker the next
     case, so the end imbalance is at most one case.
     """
-    from ..pipeline import mesh_key
 
     groups: dict[str, list[int]] = {}
     for i in pending:
@@ -257,8 +256,6 @@ def _run_batch(
     on_cases_done: Callable[[], None] | None = None,
     overwrite: bool = False,
 ) -> BatchResult:
-    from ..progress import progress as bar
-    from ..progress import status as say
 
     out_root.mkdir(parents=True, exist_ok=True)
     with _batch_lock(out_root):

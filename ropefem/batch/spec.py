@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..case import check_input_file, read_toml, strand_case_spec
+from ..case import check_input_file, load_case, read_toml, strand_case_spec, tomllib, validate_case
+from ..pipeline import case_key, has_duty_cycle, load_source
 from ..schema import Bool, CaseError, Int, Name, Section, Str, Table, validate
 
 BATCH_SPEC = Section(
@@ -122,8 +123,6 @@ def _check_values(key: str, values: Any) -> list[Any]:
 
 def load_batch(path: str | Path) -> Batch:
     """Read a batch file, expand and validate every case (nothing is written)."""
-    from ..case import validate_case
-    from ..pipeline import case_key, has_duty_cycle, load_source
 
     path = Path(path)
     raw = read_toml(path)
@@ -185,7 +184,6 @@ def load_batch(path: str | Path) -> Batch:
 
 def parse_value(text: str) -> Any:
     """A TOML value (``2.0e4``, ``true``, ``"S"``); anything else is taken as a string."""
-    from ..case import tomllib
 
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -195,7 +193,6 @@ def parse_value(text: str) -> Any:
 
 def load_case_with(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
     """:func:`ropefem.case.load_case` with ``KEY=VALUE`` overrides (``ropefem run --set``)."""
-    from ..case import load_case, validate_case
 
     if not overrides:
         return load_case(path)

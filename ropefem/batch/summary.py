@@ -9,13 +9,14 @@ import re
 from pathlib import Path
 from typing import Any
 
+from geometry.spec import strand_radius
+
 from ..io import atomic_path, write_text
 from .manifest import case_status
 from .spec import Batch
 
 
 def _strand_diameter_m(case: dict[str, Any]) -> float:
-    from geometry.spec import strand_radius
 
     return 2.0 * strand_radius(case["strand"])
 

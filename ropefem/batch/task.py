@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import socket
 import time
 from collections.abc import Iterator
@@ -13,6 +14,7 @@ from typing import Any
 
 from ..fsops import fault_point
 from ..io import write_json
+from ..pipeline import run_case
 from .manifest import _manifest_append, read_manifest
 
 
@@ -36,7 +38,6 @@ def execute_case(task: dict[str, Any]) -> dict[str, Any]:
     pipeline into ``out_root/cases/<id>`` (published atomically).  Exceptions propagate, so
     dask retries them.
     """
-    from ..pipeline import run_case
 
     task_t0 = time.time()
     out_root = Path(task["out_root"])
@@ -115,7 +116,6 @@ def _recovered_accounting(out_root: Path, cid: str, final: Path, accounting: Pat
 
 def _usage() -> dict[str, float]:
     """CPU seconds (all threads of this process; user + system), page faults and context switches."""
-    import resource
 
     ru = resource.getrusage(resource.RUSAGE_SELF)
     return {

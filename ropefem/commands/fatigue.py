@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from ropefem.cache import default_cache_dir
     from ropefem.case import load_case
     from ropefem.fatigue import assess, load_levels
+    from ropefem.fem.results import FEResults
     from ropefem.folders import check_apart, claim_output, output_folder
     from ropefem.io import write_json
     from ropefem.progress import set_quiet, status
@@ -77,18 +78,18 @@ def run(args: argparse.Namespace) -> int:
     status(f"fatigue: FE at {len(levels)} model-strand tensions {', '.join(f'{t:.4g}' for t in levels)} N")
 
     from geometry import build_mesh
-    from ropefem.fem import solve_case
+    from ropefem.pipeline import LoadSweep
 
     cache = Path(args.cache) if args.cache else None
     mesh = build_mesh(case, cache_dir=cache, progress=show)
-    solutions, warm = {}, {}
-    for t in sorted(levels):
-        solutions[t] = solve_case(case, mesh, axial_force_N=t, progress=show, warm=warm).results
+    sweep = LoadSweep(case, mesh, progress=show)
+    # rounded as in results.json, so that a run from the cache gives the same report
+    solutions = {t: FEResults.from_json(sweep.solve(t).results.to_json()) for t in sorted(levels)}
     report = assess(case, history, solutions, progress=show)
     out = Path(args.out)
     with output_folder(claim, case=case["name"]) as tmp:
         report.write(tmp)
-        write_json(tmp / "fe_levels.json", {f"{t:.1f}": solutions[t] for t in levels})
+        write_json(tmp / "fe_levels.json", {f"{t:.1f}": solutions[t].to_json() for t in levels})
     g = report.data["governing"]
     if g is None:
         status("fatigue: no wire life reported (elastic hot-spot stresses above yield); see fatigue.json flags")

@@ -7,8 +7,6 @@ from pathlib import Path
 
 from . import add_output_arguments
 
-SOLVE_WRITES = ("solution.vtu", "contact.vtu", "results.json", "timings.json")
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", help="strand case file (TOML)")
@@ -25,6 +23,7 @@ def run(args: argparse.Namespace) -> int:
     from ropefem.folders import check_apart, claim_output, output_folder
     from ropefem.progress import set_quiet, status
     from ropefem.schema import CaseError
+    from ropefem.solution_io import SOLUTION_FILES
 
     if args.quiet:
         set_quiet(True)
@@ -32,12 +31,12 @@ def run(args: argparse.Namespace) -> int:
     if args.force is not None and not 0.0 <= args.force <= 1e8:
         raise CaseError("--force", args.force, ">= 0 and <= 1e8 (N)", "out of range")
     require_load(case["load"], args.force, also="--force")
-    claim = claim_output(args.out, "solve", overwrite=args.overwrite, writes=SOLVE_WRITES)
+    claim = claim_output(args.out, "solve", overwrite=args.overwrite, writes=SOLUTION_FILES)
     check_apart(claim.path, Path(default_cache_dir()))
     from geometry import build_mesh
-    from ropefem.fem import solve_case
-    from ropefem.fem.problem import NewtonError
+    from ropefem.fem import NewtonError, solve_case
     from ropefem.fem.solvers import SolverError
+    from ropefem.solution_io import write_solution
 
     mesh = build_mesh(case, progress=not args.quiet)
     try:
@@ -49,6 +48,6 @@ def run(args: argparse.Namespace) -> int:
         return 1
     out = Path(args.out)
     with output_folder(claim, case=case["name"]) as tmp:
-        sol.write(tmp, vtu=not args.no_vtu)
+        write_solution(sol, tmp, vtu=not args.no_vtu)
     status(f"solve: wrote {out}/results.json")
     return 0

@@ -17,13 +17,15 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from ropefem.fem.results import WireResult
 from ropefem.schema import CaseError
 
+from .fe_input import FESolution, fe_solutions, strand_wires
 from .similitude import similitude
 
 __all__ = ["load_levels", "model_tension_history", "StressTransfer", "MEASURES"]
 
-#: stress measures taken from FieldSolution.results["wires"][i]
+#: per-wire quantities interpolated in tension: WireResult fields
 MEASURES = ("max_principal_Pa", "max_von_mises_Pa", "axial_force_N")
 
 
@@ -65,36 +67,30 @@ class StressTransfer:
     """Per-wire stress-vs-tension interpolants built from FE results at several tensions."""
 
     tensions_N: np.ndarray  # solved levels (ascending), without the zero anchor
-    wires: list[dict[str, Any]]  # id, name, layer of each wire (FE order)
+    wires: list[WireResult]  # the strand's wires (FE order) at the lowest level: id, name, layer
     table: dict[str, np.ndarray]  # measure -> (n_levels, n_wires)
     anchored_zero: bool
 
     @classmethod
-    def from_solutions(cls, solutions: Mapping[float, Mapping[str, Any]]) -> StressTransfer:
+    def from_solutions(cls, solutions: Mapping[float, FESolution]) -> StressTransfer:
+        """From FE results (typed, or results.json dicts) keyed by model tension (N)."""
         if len(solutions) < 2:
             raise ValueError("the load-to-stress transfer needs FE results at >= 2 tensions")
-        keys = sorted(solutions, key=float)
-
-        def strand_wires(key: float) -> list[Mapping[str, Any]]:
-            # results["wires"] lists every body; a sheave (group name 'sheave') is not a wire
-            return [w for w in solutions[key]["wires"] if not str(w.get("name", "wire")).startswith("sheave")]
-
-        ref = strand_wires(keys[0])
-        wires = [
-            {"id": w.get("id", i), "name": w.get("name", f"wire_{i}"), "layer": w.get("layer", 0)}
-            for i, w in enumerate(ref)
-        ]
-        table = {m: np.zeros((len(keys), len(wires))) for m in MEASURES}
+        sols = fe_solutions(solutions)
+        keys = sorted(sols, key=float)
+        by_level = {key: strand_wires(sols[key]) for key in keys}
+        ref = by_level[keys[0]]
+        table = {m: np.zeros((len(keys), len(ref))) for m in MEASURES}
         for k, key in enumerate(keys):
-            ws = strand_wires(key)
-            if [w.get("name") for w in ws] != [w.get("name") for w in ref]:
+            ws = by_level[key]
+            if [w.name for w in ws] != [w.name for w in ref]:
                 raise ValueError(f"FE results at {key} N list different wires than at {keys[0]} N")
             for m in MEASURES:
                 # None = withheld by the FE (e.g. von Mises above yield): NaN, handled per wire
-                table[m][k] = [np.nan if w.get(m) is None else float(w[m]) for w in ws]
+                table[m][k] = [np.nan if getattr(w, m) is None else float(getattr(w, m)) for w in ws]
         t = np.asarray([float(k) for k in keys])
         anchored = t[0] > 0
-        return cls(tensions_N=t, wires=wires, table=table, anchored_zero=bool(anchored))
+        return cls(tensions_N=t, wires=ref, table=table, anchored_zero=bool(anchored))
 
     def has(self, measure: str) -> bool:
         """Whether every FE result carries a finite ``measure`` for every wire."""

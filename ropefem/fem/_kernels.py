@@ -17,6 +17,7 @@ import os
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 numba: Any  # the module, or None without numba (its config attributes are set at import, untyped)
 try:  # optional accelerator
@@ -450,7 +451,6 @@ class BSR3:
     @classmethod
     def from_csr(cls, K, dtype=np.float64) -> BSR3:
         """From a scipy CSR/BSR matrix (a block-complete CSR is copied block-wise in one pass)."""
-        import scipy.sparse as sp
 
         if K.shape[0] % 3:
             raise ValueError("BSR3 needs a size divisible by 3")
@@ -628,7 +628,6 @@ def _galerkin_csr(
 
 def csr_is_block3(K) -> bool:
     """True if the CSR matrix K stores complete 3x3 blocks with sorted block columns."""
-    import scipy.sparse as sp
 
     if not sp.isspmatrix_csr(K) or K.shape[0] % 3 or K.shape[0] != K.shape[1] or not K.has_sorted_indices:
         return False
@@ -649,7 +648,6 @@ def galerkin(K, Ps):
 
 
 def _galerkin_driver(kernel, kargs, Ps):
-    import scipy.sparse as sp
 
     Ps = sp.csr_matrix(Ps)
     PsT = Ps.T.tocsr()

@@ -19,17 +19,23 @@ Every 3x3 block therefore couples the three components of two "nodes" - the matr
 natural BSR matrix with blocksize 3 (what pyamg wants for elasticity).
 
 Units: E in Pa, coordinates in m -> K in N/m.
+
+The sparsity pattern (``ElasticityPattern``, the Morton element order, the scalar DOF table)
+lives in :mod:`ropefem.fem.pattern`; its names are importable from here too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from skfem import Basis, ElementTetP2, ElementVector, MeshTet1, MeshTet2
+from skfem.quadrature import get_quadrature
 
 from . import _kernels as _k
+from .pattern import ElasticityPattern, _tind, morton_argsort, scalar_dofs
+from .pattern import morton_order as morton_order  # re-exported: public name of the old single module
 from .topology import facet_edges
 
 __all__ = [
@@ -58,22 +64,12 @@ def lame(E: Any, nu: Any) -> tuple[np.ndarray, np.ndarray]:
     return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
 
 
-def _tind(basis) -> np.ndarray:
-    """Element indices of a (possibly ``elements=``-restricted) basis."""
-    t = getattr(basis, "tind", None)
-    return np.arange(basis.mesh.t.shape[1]) if t is None else np.asarray(t)
-
-
 def _is_curved(mesh) -> bool:
     """True for scikit-fem's quadratic-geometry tet mesh (MeshTet2, a subclass of MeshTet1)."""
-    from skfem import MeshTet2
-
     return isinstance(mesh, MeshTet2)
 
 
 def _check_basis(basis, curved_ok: bool = False) -> None:
-    from skfem import ElementTetP2, ElementVector, MeshTet1
-
     if not isinstance(basis.mesh, MeshTet1):
         raise TypeError(f"needs a tetrahedral MeshTet (or MeshTet2), got {type(basis.mesh).__name__}")
     if not isinstance(basis.elem, ElementVector) or basis.elem.dim != 3:
@@ -83,15 +79,6 @@ def _check_basis(basis, curved_ok: bool = False) -> None:
             raise TypeError("this function supports straight-sided (MeshTet) elements only, got a curved MeshTet2")
         if not isinstance(basis.elem.elem, ElementTetP2):
             raise TypeError("on a curved MeshTet2 only the isoparametric ElementVector(ElementTetP2()) is supported")
-
-
-def scalar_dofs(basis) -> np.ndarray:
-    """(nb, nelems) scalar ("node") DOF table: global DOF 3*k+c <-> scalar DOF k, component c."""
-    ed = basis.element_dofs
-    t = ed[0::3]
-    if not (np.array_equal(ed[1::3], t + 1) and np.array_equal(ed[2::3], t + 2) and not np.any(t % 3)):
-        raise ValueError("basis DOFs are not interleaved per node (expected skfem ElementVector ordering)")
-    return (t // 3).astype(np.int64)
 
 
 def node_coordinates(basis) -> np.ndarray:
@@ -114,8 +101,6 @@ def node_coordinates(basis) -> np.ndarray:
 
 def _ref_grads(scalar_elem, intorder: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Reference-element values (nq, nb), gradients (nq, nb, 3), points (3, nq), weights (nq)."""
-    from skfem.quadrature import get_quadrature
-
     X, W = get_quadrature(scalar_elem.refdom, intorder)
     nb = scalar_elem.doflocs.shape[0]
     phi = np.empty((X.shape[1], nb))
@@ -148,209 +133,6 @@ def element_gradients(mesh, elems: np.ndarray, dphi_ref: np.ndarray) -> np.ndarr
     invJ, _ = _affine(mesh, elems)
     # d phi / d x_j = sum_k d phi / d X_k * invJ[k, j]
     return np.einsum("qak,ekj->eqaj", dphi_ref, invJ, optimize=True)
-
-
-def _lookup(indptr: np.ndarray, indices: np.ndarray, ns: int, r: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Index of the entries (r, c) in a canonical CSR pattern (sorted columns, all present).
-
-    Uses scipy's C++ per-row binary search (``csr_sample_values``, 2.6x faster than a global
-    ``np.searchsorted`` on row*n+col keys here); falls back to the latter if that private
-    routine is not available."""
-    try:
-        from scipy.sparse import _sparsetools
-
-        data = np.arange(indices.shape[0], dtype=np.float64)  # exact for < 2^53 entries
-        out = np.empty(r.size, dtype=np.float64)
-        it = indices.dtype
-        _sparsetools.csr_sample_values(
-            ns,
-            ns,
-            indptr,
-            indices,
-            data,
-            r.size,
-            np.ascontiguousarray(r, dtype=it).ravel(),
-            np.ascontiguousarray(c, dtype=it).ravel(),
-            out,
-        )
-        return out.astype(np.intp).reshape(r.shape)
-    except (ImportError, AttributeError, TypeError, ValueError):
-        rows = np.repeat(np.arange(ns, dtype=np.int64), np.diff(indptr))
-        keys = rows * ns + indices
-        return np.searchsorted(keys, r.astype(np.int64) * ns + c)
-
-
-def morton_argsort(X: np.ndarray) -> np.ndarray:
-    """Order of the points X (3, n) along a Morton (Z-order) curve of their bounding box."""
-    X = np.asarray(X, dtype=float)
-    lo, span = X.min(axis=1, keepdims=True), np.ptp(X, axis=1, keepdims=True)
-    q = ((X - lo) / np.where(span > 0, span, 1.0) * 1023.0).astype(np.int64)
-
-    def spread(v):  # insert two zero bits between the 10 bits of v
-        v = (v | (v << 16)) & 0x30000FF
-        v = (v | (v << 8)) & 0x300F00F
-        v = (v | (v << 4)) & 0x30C30C3
-        return (v | (v << 2)) & 0x9249249
-
-    return np.argsort(spread(q[0]) | (spread(q[1]) << 1) | (spread(q[2]) << 2), kind="stable")
-
-
-def morton_order(mesh, elems: np.ndarray) -> np.ndarray:
-    """Element processing order along a Morton curve of the element centroids.
-
-    Elements sharing nodes are then processed close together, so the scatter into the matrix
-    and the node-graph build hit the caches (gmsh's element order is not local: the scatter
-    took 3x longer at 0.93 M DOFs in gmsh order)."""
-    return morton_argsort(mesh.p[:, mesh.t[:, elems]].mean(axis=1))
-
-
-@dataclass
-class ElasticityPattern:
-    """Sparsity pattern of a 3-D vector P1/P2 operator and what is needed to scatter into it.
-
-    Built once per basis and reused for every matrix on it (Newton iterations, load levels).
-    Scalar ("node") graph: ``indptr``/``indices`` (sorted columns). ``csr_indptr``/``csr_indices``
-    describe the 3x3-blocked vector matrix in CSR (rows 3r..3r+2 of node r share node r's
-    block columns; all 9 entries of a block are stored), so component (i, j) of the k-th
-    block of node row r sits at ``9 indptr[r] + 3 n_r i + 3 k + j`` in the CSR data array.
-
-    Compiled path (numba, ``fast=True``): ``order`` (elements in Morton order), ``T`` (ne, nb)
-    int32 element nodes and ``tv`` (ne, 4) element vertices in that order, ``p`` (nv, 3).
-    numpy fallback: ``pos[e, a*nb + b]`` (index of block (T[a, e], T[b, e]) in the node graph),
-    ``tpos`` (index of the transposed block), ``csr_row3``/``rowlen`` (CSR slot of each block).
-    """
-
-    n_scalar: int
-    indptr: np.ndarray
-    indices: np.ndarray
-    csr_indptr: np.ndarray
-    csr_indices: np.ndarray
-    tind: np.ndarray
-    fast: bool = False
-    order: np.ndarray | None = None
-    T: np.ndarray | None = None
-    tv: np.ndarray | None = None
-    p: np.ndarray | None = None
-    pos: np.ndarray | None = None
-    tpos: np.ndarray | None = None
-    csr_row3: np.ndarray | None = None
-    rowlen: np.ndarray | None = None
-
-    @property
-    def nnzb(self) -> int:
-        return int(self.indices.shape[0])
-
-    @property
-    def n_elements(self) -> int:
-        return int(self.tind.shape[0])
-
-    @classmethod
-    def from_basis(cls, basis, fast: bool | None = None) -> ElasticityPattern:
-        """Pattern of ``basis``; ``fast`` (default: numba available) picks the compiled path."""
-        if fast is None:
-            fast = _k.HAVE_NUMBA
-        if fast and not _k.HAVE_NUMBA:
-            raise RuntimeError("the compiled assembly path needs numba (pip install numba)")
-        if not fast:
-            return cls._from_basis_numpy(basis)
-        tind = _tind(basis)
-        ns = basis.N // 3
-        order = morton_order(basis.mesh, tind)
-        T = np.ascontiguousarray(scalar_dofs(basis).T[order], dtype=np.int32)  # (ne, nb)
-        indptr, indices = _k.node_graph(T, ns)
-        idx_dtype = np.int32 if 9 * indices.shape[0] < 2**31 else np.int64
-        ci, cj = _k.block_csr_layout(indptr, indices, idx_dtype)
-        tv = np.ascontiguousarray(basis.mesh.t[:, tind[order]].T, dtype=np.int32)
-        p = np.ascontiguousarray(basis.mesh.p.T, dtype=np.float64)
-        return cls(ns, indptr, indices, ci, cj, tind, fast=True, order=order, T=T, tv=tv, p=p)
-
-    @classmethod
-    def _from_basis_numpy(cls, basis) -> ElasticityPattern:
-        T = scalar_dofs(basis).astype(np.int32)  # (nb, ne)
-        nb, ne = T.shape
-        ns = basis.N // 3
-        # node-node graph E E^T, E = node x element incidence: scipy's sparse product (C++)
-        # instead of a COO of all element pairs + duplicate summation
-        inc = sp.csr_matrix(
-            (np.ones(nb * ne, dtype=np.int8), (T.ravel(), np.tile(np.arange(ne, dtype=np.int32), nb))), shape=(ns, ne)
-        )
-        G = (inc @ inc.T).tocsr()
-        del inc
-        G.sort_indices()
-        nnzb = G.indices.shape[0]
-        # transposed-block map from a CSR transpose of the index array (O(nnz) counting sort)
-        Gi = sp.csr_matrix((np.arange(nnzb, dtype=np.float64), G.indices, G.indptr), shape=(ns, ns))
-        Gt = Gi.T.tocsr()
-        Gt.sort_indices()
-        tpos = Gt.data.astype(np.intp)
-        del Gi, Gt
-        # element positions: search only the a <= b pairs, mirror the rest through tpos
-        au, bu = np.triu_indices(nb)
-        posU = _lookup(G.indptr, G.indices, ns, T[au].T, T[bu].T)
-        pos = np.empty((ne, nb, nb), dtype=np.intp)
-        pos[:, au, bu] = posU
-        pos[:, bu, au] = tpos[posU]
-        del posU
-        indptr = G.indptr.astype(np.intp)
-        indices = G.indices.astype(np.intp)
-        del G
-        rowlen = np.diff(indptr)
-        rows = np.repeat(np.arange(ns, dtype=np.intp), rowlen)
-        # CSR layout of the blocked vector matrix
-        row3 = 2 * indptr[rows] + np.arange(nnzb, dtype=np.intp)  # = 3 indptr[r] + k: slot of block p in row 3r
-        rl = rowlen[rows]
-        del rows
-        csr_indptr = np.empty(3 * ns + 1, dtype=np.int64)
-        csr_indptr[0] = 0
-        csr_indptr[1:] = np.cumsum(np.repeat(3 * rowlen, 3))
-        idx_dtype = np.int32 if 9 * nnzb < 2**31 else np.int64
-        ci = np.empty((3 * nnzb, 3), dtype=idx_dtype)
-        cols3 = (3 * indices[:, None] + np.arange(3)).astype(idx_dtype)
-        for i in range(3):
-            ci[row3 + i * rl] = cols3
-        return cls(
-            ns,
-            indptr,
-            indices,
-            csr_indptr.astype(idx_dtype),
-            ci.reshape(-1),
-            _tind(basis),
-            fast=False,
-            pos=pos.reshape(ne, nb * nb),
-            tpos=tpos,
-            csr_row3=row3,
-            rowlen=rl,
-        )
-
-    def csr(self, data: np.ndarray) -> sp.csr_matrix:
-        """CSR matrix from its data array in this pattern's layout (shares the index arrays)."""
-        n = 3 * self.n_scalar
-        K = sp.csr_matrix((data, self.csr_indices, self.csr_indptr), shape=(n, n), copy=False)
-        K.has_sorted_indices = True
-        K.has_canonical_format = True
-        return K
-
-    def to_bsr(self, data: np.ndarray) -> sp.bsr_matrix:
-        """BSR matrix from block data (nnzb, 3, 3)."""
-        n = 3 * self.n_scalar
-        return sp.bsr_matrix((data, self.indices, self.indptr), shape=(n, n))
-
-    def to_matrix(self, comp: np.ndarray, fmt: str = "csr"):
-        """Matrix from block data ``comp[i, p, j]`` = component (i, j) of block p, shape (3, nnzb, 3)."""
-        n = 3 * self.n_scalar
-        if fmt == "bsr":
-            return self.to_bsr(np.ascontiguousarray(comp.transpose(1, 0, 2)))
-        if fmt != "csr":
-            raise ValueError(f"fmt={fmt!r}: choose 'csr' or 'bsr'")
-        # CSR row 3r+i holds, block by block, the triples comp[i, p, 0:3]: scatter 24-byte rows
-        data = np.empty((3 * self.nnzb, 3))
-        assert self.csr_row3 is not None and self.rowlen is not None
-        for i in range(3):
-            data[self.csr_row3 + i * self.rowlen] = comp[i]
-        K = sp.csr_matrix((data.reshape(-1), self.csr_indices, self.csr_indptr), shape=(n, n))
-        K.has_sorted_indices = True
-        K.has_canonical_format = True
-        return K
 
 
 def _elem_arrays(v, ne: int, name: str) -> np.ndarray:
@@ -406,52 +188,71 @@ def elasticity_matrix(
     if pat.n_elements != ne or pat.n_scalar != basis.N // 3 or not np.array_equal(pat.tind, tind):
         raise ValueError("pattern was built for another basis")
     lam, mu = lame(_elem_arrays(E_elem, ne, "E_elem"), _elem_arrays(nu_elem, ne, "nu_elem"))
-    selem = basis.elem.elem
-    p = int(selem.maxdeg)
-    # affine tets: order 2(p-1) is exact; curved P2 tets: the integrand is rational, order 4
-    # (scikit-fem's default for P2, 11 points)
-    _, dphi, _, W = _ref_grads(selem, intorder if intorder is not None else (4 if curved else max(2 * (p - 1), 1)))
-    nq, nb = dphi.shape[:2]
-    if curved:
-        if not pat.fast:
-            raise ValueError("curved MeshTet2 needs the compiled pattern (ElasticityPattern.from_basis(fast=True))")
-        o = pat.order
-        X = np.ascontiguousarray(node_coordinates(basis).T)
-        data = _k.elasticity_data(
-            pat.p,
-            pat.tv,
-            pat.T,
-            np.ascontiguousarray(dphi),
-            np.ascontiguousarray(W),
-            np.ascontiguousarray(lam[o]),
-            np.ascontiguousarray(mu[o]),
-            pat.indptr,
-            pat.indices,
-            X=X,
-        )
-        return _finish(pat, data, fmt)
+    dphi, W = _stiffness_quadrature(basis.elem.elem, curved, intorder)
+    if curved and not pat.fast:
+        raise ValueError("curved MeshTet2 needs the compiled pattern (ElasticityPattern.from_basis(fast=True))")
     if pat.fast:
-        # compiled: element matrices (4-point rule for P2, both halves from the a <= b pairs)
-        # summed straight into the CSR data array, threads split by rows (deterministic)
-        o = pat.order
-        data = _k.elasticity_data(
-            pat.p,
-            pat.tv,
-            pat.T,
-            np.ascontiguousarray(dphi),
-            np.ascontiguousarray(W),
-            np.ascontiguousarray(lam[o]),
-            np.ascontiguousarray(mu[o]),
-            pat.indptr,
-            pat.indices,
-        )
-        return _finish(pat, data, fmt)
+        X = np.ascontiguousarray(node_coordinates(basis).T) if curved else None
+        return _finish(pat, _compiled_elasticity_data(pat, dphi, W, lam, mu, X), fmt)
+    return pat.to_matrix(_numpy_elasticity_blocks(basis.mesh, pat, tind, lam, mu, dphi, W, chunk), fmt)
+
+
+def _stiffness_quadrature(selem, curved: bool, intorder: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Reference gradients (nq, nb, 3) and weights (nq,) of the stiffness rule: on affine tets
+    order 2(p-1) is exact; curved P2 tets have a rational integrand: order 4 (scikit-fem's default
+    for P2, 11 points)."""
+    p = int(selem.maxdeg)
+    _, dphi, _, W = _ref_grads(selem, intorder if intorder is not None else (4 if curved else max(2 * (p - 1), 1)))
+    return dphi, W
+
+
+def _compiled_elasticity_data(
+    pat: ElasticityPattern,
+    dphi: np.ndarray,
+    W: np.ndarray,
+    lam: np.ndarray,
+    mu: np.ndarray,
+    X: np.ndarray | None,
+) -> np.ndarray:
+    """CSR data array of K by the compiled kernel: element matrices (4-point rule for P2, both
+    halves from the a <= b pairs) summed straight into the CSR data, threads split by rows
+    (deterministic). ``X`` (nnodes, 3): node coordinates of a curved (isoparametric) mesh, None
+    for affine tets."""
+    o = pat.order
+    return _k.elasticity_data(
+        pat.p,
+        pat.tv,
+        pat.T,
+        np.ascontiguousarray(dphi),
+        np.ascontiguousarray(W),
+        np.ascontiguousarray(lam[o]),
+        np.ascontiguousarray(mu[o]),
+        pat.indptr,
+        pat.indices,
+        X=X,
+    )
+
+
+def _numpy_elasticity_blocks(
+    mesh,
+    pat: ElasticityPattern,
+    tind: np.ndarray,
+    lam: np.ndarray,
+    mu: np.ndarray,
+    dphi: np.ndarray,
+    W: np.ndarray,
+    chunk: int,
+) -> np.ndarray:
+    """Block data ``comp[i, p, j]`` (component (i, j) of block p, shape (3, nnzb, 3)) of K on
+    affine tets by numpy: chunked batched GEMMs and ``np.bincount`` into the pattern."""
+    ne = tind.shape[0]
+    nb = dphi.shape[1]
     # reference tensor M[k, l, a, b] = sum_q w_q dphi_a/dX_k dphi_b/dX_l (exact for affine tets)
     M = np.einsum("q,qak,qbl->klab", W, dphi, dphi).reshape(9, nb * nb)
     comp = np.zeros((3, pat.nnzb, 3))  # comp[i, p, j]: component (i, j) of block p
     for s in range(0, ne, chunk):
         sl = slice(s, min(s + chunk, ne))
-        invJ, detJ = _affine(basis.mesh, tind[sl])
+        invJ, detJ = _affine(mesh, tind[sl])
         Jt = invJ.transpose(0, 2, 1)  # Jt[e, i, k] = invJ[e, k, i]
         Jd = Jt * detJ[:, None, None]
         # C_ij[e, (k, l)] = |J| invJ[k, i] invJ[l, j]  ->  S_ij = C_ij @ M  (one BLAS GEMM per component)
@@ -469,7 +270,7 @@ def elasticity_matrix(
         del Cc, idx, A
     for i, j in ((0, 1), (0, 2), (1, 2)):  # symmetry: component (j, i) of block (r, c) = (i, j) of (c, r)
         comp[j, :, i] = comp[i, pat.tpos, j]
-    return pat.to_matrix(comp, fmt)
+    return comp
 
 
 def _finish(pat: ElasticityPattern, data: np.ndarray, fmt: str):
@@ -573,8 +374,6 @@ def dof_only_basis(mesh, elem, elements=None):
     functions at every element: about a third of building the basis at 0.9 M DOFs).
 
     Do not assemble scikit-fem forms on it (no quadrature points: they would be zero)."""
-    from skfem import Basis
-
     prepare_topology(mesh)
     kw = {} if elements is None else {"elements": elements}
     return Basis(mesh, elem, quadrature=(np.zeros((mesh.dim(), 0)), np.zeros(0)), disable_doflocs=True, **kw)
@@ -597,19 +396,37 @@ def _build_entities(t: np.ndarray, indices) -> tuple[np.ndarray, np.ndarray] | N
     return np.ascontiguousarray(s[:, first]), inv.reshape(len(indices), t.shape[1])
 
 
+# scikit-fem (12.0) builds a mesh's edge and facet tables on first access of the ``Mesh.edges`` /
+# ``t2e`` and ``Mesh.facets`` / ``t2f`` properties (``Mesh._init_edges`` / ``_init_facets``, with
+# the slow ``Mesh.build_entities``) and caches them in the PRIVATE instance attributes ``_edges``,
+# ``_t2e``, ``_facets`` and ``_t2f``; each property returns its attribute when it exists. scikit-fem
+# offers no public way to hand a mesh precomputed tables (the ``Mesh`` dataclass has no field for
+# them, and ``build_entities`` is a static method the properties call on the class), so
+# :func:`prepare_topology` fills these four caches itself, in :func:`_seed_skfem_tables` only.
+# tests/test_skfem_topology_cache.py fails if scikit-fem renames them or stops reading them.
+SKFEM_TOPOLOGY_CACHES: dict[str, tuple[str, str]] = {"edges": ("_edges", "_t2e"), "facets": ("_facets", "_t2f")}
+
+
+def _seed_skfem_tables(mesh, kind: str, indices) -> None:
+    """Fill scikit-fem's private cache of the ``kind`` ('edges' or 'facets') tables of ``mesh``
+    (attributes in ``SKFEM_TOPOLOGY_CACHES``) with :func:`_build_entities` over the reference
+    element's local ``indices``, unless scikit-fem (or an earlier call) has built them."""
+    entities_attr, map_attr = SKFEM_TOPOLOGY_CACHES[kind]
+    if hasattr(mesh, entities_attr):
+        return
+    r = _build_entities(mesh.t, indices)
+    if r is not None:
+        setattr(mesh, entities_attr, r[0])
+        setattr(mesh, map_attr, r[1])
+
+
 def prepare_topology(mesh) -> None:
     """Build a linear tet mesh's edge and facet tables (``mesh.edges``/``t2e``,
     ``mesh.facets``/``t2f``) with :func:`_build_entities` if scikit-fem has not built them yet:
     the same arrays (tested), 1-2 s less at 0.2 M tets. A P2 basis needs the edges, boundary
     conditions the facets."""
-    from skfem import MeshTet1
-
     if not isinstance(mesh, MeshTet1):
         return
     refdom = mesh.elem.refdom
-    for attr, tattr, idx in (("_edges", "_t2e", refdom.edges), ("_facets", "_t2f", refdom.facets)):
-        if not hasattr(mesh, attr):
-            r = _build_entities(mesh.t, idx)
-            if r is not None:
-                setattr(mesh, attr, r[0])
-                setattr(mesh, tattr, r[1])
+    _seed_skfem_tables(mesh, "edges", refdom.edges)
+    _seed_skfem_tables(mesh, "facets", refdom.facets)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ropefem.schema import CaseError
 
-from .newton import Controls
+from .controls import Controls
 from .spec import require_load
 
 __all__ = ["facets_named", "face_dofs", "strand_controls"]

@@ -27,24 +27,20 @@ its tangent plane are frozen on the reference configuration exactly like the nor
   updated only at converged increments (backward-Euler return map).
 
 Everything is vectorised over the contact points (no Python loops over points).  The driver
-:func:`solve_frictional` reuses :class:`ropefem.fem.newton.Controls` (supports, force- or
+:func:`ropefem.fem.frictional.solve_frictional` reuses :class:`ropefem.fem.controls.Controls` (supports, force- or
 displacement-controlled modes) and returns a result with the fields of
 :class:`ropefem.fem.newton.NewtonResult` plus the friction state.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .contact import ContactOperator, ContactRows
-from .newton import Controls, _constrained, _dirichlet
 
 __all__ = [
     "OPEN",
@@ -59,11 +55,6 @@ __all__ = [
     "touchdown",
     "friction_jacobian",
     "contact_tangent",
-    "load_path",
-    "FrictionResult",
-    "solve_frictional",
-    "frictional_driver",
-    "pair_friction_summary",
 ]
 
 OPEN, STICK, SLIP = 0, 1, 2
@@ -271,265 +262,3 @@ def contact_tangent(
     # only the rows of the contributing points: the pattern follows the contact zone
     Gs = fr.G[np.concatenate([r, r + n, r + 2 * n])]
     return (Gs.T @ Cm @ Gs).tocsr()
-
-
-# --------------------------------------------------------------------------- driver
-
-
-def load_path(ctl: Controls, steps: int) -> list[tuple[float, dict[str, float]]]:
-    """Proportional loading in ``steps`` equal increments: (load factor on f, control values)."""
-    return [(k / steps, {nm: k / steps * v for nm, v in zip(ctl.names, ctl.value)}) for k in range(1, steps + 1)]
-
-
-@dataclass
-class FrictionResult:
-    """Fields of ``newton.NewtonResult`` plus the friction state at the end of the path."""
-
-    u: np.ndarray
-    amplitudes: dict[str, float]
-    reactions: dict[str, float]
-    active: np.ndarray  # points with p_N > 0
-    iterations: int  # Newton iterations over all increments
-    converged: bool
-    history: list[dict[str, Any]]
-    timings: dict[str, float]
-    linear_info: list[dict[str, Any]]
-    columns: list[np.ndarray] | None = None
-    pressure: np.ndarray | None = None  # (nrows,) Pa
-    traction: np.ndarray | None = None  # (nrows, 2) Pa in (t1, t2)
-    status: np.ndarray | None = None  # (nrows,) OPEN / STICK / SLIP
-    slip: np.ndarray | None = None  # (nrows, 2) slip history g_p (m)
-    increments: list[dict[str, Any]] = field(default_factory=list)
-
-
-def solve_frictional(
-    K: sp.spmatrix,
-    f: np.ndarray,
-    op: ContactOperator,
-    fr: FrictionOperator,
-    ctl: Controls,
-    *,
-    steps: int = 4,
-    path: Sequence[tuple[float, dict[str, float]]] | None = None,
-    max_iter: int = 30,
-    rtol: float = 1e-6,
-    init_active_tol_m: float | None = None,
-    progress: Callable[[dict], None] | None = None,
-) -> FrictionResult:
-    """Frictional penalty contact by full Newton per load increment.
-
-    ``path``: increments (load factor on ``f``, {control name: value}); a name left out takes
-    its ``ctl`` value times the factor.  Default: ``load_path(ctl, steps)``.  Each increment is
-    converged (relative residual of the free-DOF equilibrium and of the force controls below
-    ``rtol``, scale ||K u|| + ||f|| as in ``newton.solve_contact``) before the slip history is
-    updated.  Linear solves: SuperLU (the tangent is unsymmetric).  A non-converged increment
-    stops the path (``converged = False``; the caller must not report its numbers).
-    """
-    K, n, fixed, free, d = _constrained(K, ctl)
-    if init_active_tol_m is None:
-        init_active_tol_m = 0.025 * min((p.h_m for p in op.pairs), default=0.0)
-    if path is None:
-        path = load_path(ctl, steps)
-    nr = op.nrows
-    gp = np.zeros((nr, 2))
-    gt_old, gn_old = np.zeros((nr, 2)), op.g0.copy()  # state at the start of the increment (u = 0)
-    nm = len(ctl.modes)
-    fc = [j for j, kd in enumerate(ctl.kind) if kd == "force"]
-    dc = [j for j, kd in enumerate(ctl.kind) if kd == "displacement"]
-    M = np.stack(ctl.modes) if nm else np.zeros((0, n))
-    u = np.zeros(n)
-    q = np.zeros(nm)
-    hist: list[dict[str, Any]] = []
-    incs: list[dict[str, Any]] = []
-    lin: list[dict[str, Any]] = []
-    t_asm = t_sol = 0.0
-    total_it = 0
-    converged = True
-    first = True
-    state: dict[str, Any] = {}
-
-    def evaluate(u_, fk):
-        gn = op.gap(u_)
-        pn = op.eps * np.maximum(-gn, 0.0)
-        gt = fr.tangential_gap(u_)
-        gpe, a, c = touchdown(gt, gn, gp, gt_old, gn_old)
-        t, st, gpn, nt = return_map(gt, gpe, pn, fr.mu, fr.eps_t)
-        F = fr.GT @ (np.concatenate([op.w * pn, op.w * t[:, 0], op.w * t[:, 1]]))
-        R = K @ u_ - fk - F
-        return dict(gn=gn, pn=pn, gt=gt, t=t, st=st, gp=gpn, nt=nt, R=R, a=a, c=c)
-
-    for k, (fs, vals) in enumerate(path, start=1):
-        fk = fs * f
-        target = np.array([vals.get(nm_, fs * v) for nm_, v in zip(ctl.names, ctl.value)], dtype=float)
-        conv_k = False
-        for it in range(1, max_iter + 1):
-            t0 = time.perf_counter()
-            ev = evaluate(u, fk)
-            R = ev["R"]
-            Qerr = np.array([M[j] @ R - target[j] for j in fc])
-            scale = float(np.linalg.norm(K @ u)) + float(np.linalg.norm(fk)) or 1.0
-            rel = float(np.sqrt(np.linalg.norm(R[free]) ** 2 + float(Qerr @ Qerr))) / scale
-            at_target = all(abs(q[j] - target[j]) <= 1e-14 * max(1.0, abs(target[j])) for j in dc)
-            rec = {
-                "increment": k,
-                "iteration": it,
-                "residual": rel,
-                "active": int(np.sum(ev["pn"] > 0)),
-                "stick": int(np.sum(ev["st"] == STICK)),
-                "slip": int(np.sum(ev["st"] == SLIP)),
-                "changed": int(np.sum(ev["st"] != state["st"])) if "st" in state else -1,
-                "penetration_max_m": float(max(0.0, -ev["gn"].min())) if nr else 0.0,
-            }
-            state = ev
-            if at_target and rel < rtol and it > 1 or (at_target and rel < 0.01 * rtol):
-                conv_k = True
-                hist.append(rec | {"converged": True})
-                if progress is not None:
-                    progress(rec)
-                break
-            hist.append(rec)
-            if progress is not None:
-                progress(rec)
-            # ---- tangent
-            act = ev["pn"] > 0
-            st, nt = ev["st"], ev["nt"]
-            if first:  # start: points touching within the tolerance are taken active and sticking
-                init = (op.g0 <= init_active_tol_m) & ~act
-                act = act | init
-                st = np.where(init & (fr.mu > 0), STICK, st).astype(np.int8)
-                first = False
-            Dtt, Dtn = friction_jacobian(ev["t"], st, nt, ev["pn"], fr.mu, fr.eps_t, op.eps, ev["a"], ev["c"])
-            Kt = (K + contact_tangent(fr, op.w, op.eps, act, Dtt, Dtn)).tocsr() if nr else K
-            KD = _dirichlet(Kt, fixed, d)
-            t1 = time.perf_counter()
-            try:
-                lu = spla.splu(sp.csc_matrix(KD))
-            except RuntimeError as exc:
-                from .solvers import SolverError
-
-                raise SolverError(f"frictional Newton: SuperLU failed ({exc}); is every body supported?") from exc
-            lift = np.zeros(n)
-            for j in dc:
-                lift += (target[j] - q[j]) * M[j]
-            b0 = np.where(free, -(R + Kt @ lift), 0.0)
-            y0 = lu.solve(b0) + lift
-            ys = [M[j] + lu.solve(np.where(free, -(Kt @ M[j]), 0.0)) for j in fc]
-            dq = np.zeros(0)
-            if fc:
-                KY = [Kt @ y for y in ys]
-                A = np.array([[M[i] @ KY[c] for c in range(len(fc))] for i in fc])
-                r0 = R + Kt @ y0
-                bq = np.array([target[i] - M[i] @ r0 for i in fc])
-                dq = np.linalg.solve(A, bq)
-                du = y0 + sum(dq[c] * ys[c] for c in range(len(fc)))
-            else:
-                du = y0
-            # backtracking line search on the relative residual: the semi-smooth Newton step can
-            # overshoot where many points change between stick, slip and open at once
-            r_abs = float(np.sqrt(np.linalg.norm(R[free]) ** 2 + float(Qerr @ Qerr)))
-            alpha, best = 1.0, None
-            # a step that applies a prescribed-displacement increment is taken in full (the
-            # residual does not measure the control it satisfies); the others are line-searched
-            for _ls in range(6 if at_target else 0):
-                ev_a = evaluate(u + alpha * du, fk)
-                Qa = np.array([M[j] @ ev_a["R"] - target[j] for j in fc])
-                ra = float(np.sqrt(np.linalg.norm(ev_a["R"][free]) ** 2 + float(Qa @ Qa)))
-                if best is None or ra < best[1]:
-                    best = (alpha, ra)
-                if ra < (1.0 - 1e-4 * alpha) * r_abs:
-                    break
-                alpha *= 0.5
-            else:
-                alpha = best[0] if best is not None else 1.0
-            rec["step_length"] = alpha
-            u = u + alpha * du
-            if fc:
-                q[fc] += alpha * dq
-            for j in dc:
-                q[j] += alpha * (target[j] - q[j])
-            t2 = time.perf_counter()
-            t_asm += t1 - t0
-            t_sol += t2 - t1
-            lin.append({"solver": "superlu-unsymmetric", "dofs": int(n), "solve_s": t2 - t1})
-        total_it += it
-        st_ = state["st"]
-        incs.append(
-            {
-                "increment": k,
-                "load_factor": fs,
-                "iterations": it,
-                "converged": conv_k,
-                "stick": int(np.sum(st_ == STICK)),
-                "slip": int(np.sum(st_ == SLIP)),
-                "active": int(np.sum(state["pn"] > 0)),
-            }
-        )
-        if not conv_k:
-            converged = False
-            break
-        gp = state["gp"]  # slip history advances only at converged increments
-        gt_old, gn_old = state["gt"], state["gn"]
-    R = state["R"] if state else K @ u - f
-    Q = np.array([m @ R for m in ctl.modes])
-    return FrictionResult(
-        u=u,
-        amplitudes={nm_: float(v) for nm_, v in zip(ctl.names, q)},
-        reactions={nm_: float(v) for nm_, v in zip(ctl.names, Q)},
-        active=(state["pn"] > 0) if state else np.zeros(nr, bool),
-        iterations=total_it,
-        converged=converged,
-        history=hist,
-        timings={"assembly_s": t_asm, "solve_s": t_sol},
-        linear_info=lin,
-        columns=None,
-        pressure=state.get("pn"),
-        traction=state.get("t"),
-        status=state.get("st"),
-        slip=gp,
-        increments=incs,
-    )
-
-
-# --------------------------------------------------------------------------- results
-
-
-def pair_friction_summary(op: ContactOperator, fr: FrictionOperator, res: FrictionResult) -> list[dict[str, Any]]:
-    """Per contact pair: tangential force (sum of w |t|, N), its resultant vector (N), the
-    area fraction of the pressed points that stick, mu and eps_T."""
-    out = []
-    assert res.traction is not None and res.pressure is not None and res.status is not None
-    tvec = res.traction[:, :1] * fr.t1 + res.traction[:, 1:] * fr.t2  # (nr, 3) Pa
-    tmag = np.linalg.norm(res.traction, axis=1)
-    for k, rows in enumerate(op.pairs):
-        sel = op.row_pair == k
-        w, pn, st = op.w[sel], res.pressure[sel], res.status[sel]
-        on = pn > 0
-        a_on = float(np.sum(w[on]))
-        fn = float(np.sum(w * pn))
-        ft = float(np.sum(w * tmag[sel]))
-        ratio = tmag[sel][on] / (fr.mu[sel][on] * pn[on]) if np.any(on & (fr.mu[sel] > 0)) else np.zeros(0)
-        out.append(
-            {
-                "mu": float(fr.mu[sel][0]) if sel.any() else None,
-                "tangential_penalty_Pa_per_m": float(fr.eps_t[sel][0]) if sel.any() else None,
-                "tangential_force_N": ft,
-                "tangential_resultant_N": (w[:, None] * tvec[sel]).sum(axis=0).tolist(),
-                "tangential_to_normal_ratio": ft / fn if fn > 0 else None,
-                "stick_fraction": float(np.sum(w[on & (st == STICK)])) / a_on if a_on > 0 else None,
-                "max_traction_to_coulomb_limit": float(ratio.max()) if ratio.size else None,
-            }
-        )
-    return out
-
-
-def frictional_driver(fr: FrictionOperator, steps: int) -> Callable[..., FrictionResult]:
-    """A drop-in for ``newton.solve_contact(K, f, op, ctl, solver, ...)`` that solves with friction
-    (``solver`` and the warm-start arguments are ignored: friction is path dependent and uses
-    SuperLU)."""
-
-    def drive(
-        K, f, op, ctl, solver=None, *, max_iter: int = 30, rtol: float = 1e-6, progress=None, **_ignored: Any
-    ) -> FrictionResult:
-        return solve_frictional(K, f, op, fr, ctl, steps=steps, max_iter=max_iter, rtol=rtol, progress=progress)
-
-    return drive

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from skfem.quadrature import get_quadrature
 
 from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _tind, lame, scalar_dofs
 
@@ -53,7 +54,6 @@ class Quadrature:
 
 def quadrature(basis, intorder: int = 2) -> Quadrature:
     """Quadrature points and volume weights of order ``intorder`` on every basis element."""
-    from skfem.quadrature import get_quadrature
 
     _check_basis(basis)  # straight-sided tets (a curved MeshTet2 is refused: affine map used here)
     tind = _tind(basis)
@@ -93,7 +93,6 @@ def stresses(basis, u: np.ndarray, E_elem: Any, nu_elem: Any, intorder: int = 2)
 
     E_elem (Pa), nu_elem: scalars or one value per basis element.
     """
-    from skfem.quadrature import get_quadrature
 
     X, _ = get_quadrature(basis.mesh.refdom, intorder)
     H = displacement_gradient(basis, u, X)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from ropefem.schema import Bool, Int, Num, Section, Str
+from geometry.spec import estimated_dofs
+from ropefem.schema import Bool, CaseError, Int, Num, Section, Str
 
 MATERIAL = Section(
     {
@@ -110,7 +111,6 @@ def machine_memory_bytes() -> float:
 def require_load(load: dict[str, Any], axial_force_N: float | None = None, also: str = "") -> None:
     """:class:`CaseError` unless a force (``axial_force_N`` or ``load.axial_force_N``) or an end
     displacement is given; ``also`` names another way to give it (e.g. a CLI option)."""
-    from ropefem.schema import CaseError
 
     if axial_force_N is None and load.get("axial_force_N") is None and load.get("axial_displacement_m") is None:
         allowed = "a force (N), load.axial_displacement_m" + (f" or {also}" if also else "")
@@ -119,8 +119,6 @@ def require_load(load: dict[str, Any], axial_force_N: float | None = None, also:
 
 def check_size(case: dict[str, Any]) -> None:
     """Refuse, before any work, a model whose estimated memory exceeds the machine's."""
-    from geometry.spec import estimated_dofs
-    from ropefem.schema import CaseError
 
     dofs = estimated_dofs(case, case["solver"]["order"])
     need, have = BYTES_PER_DOF * dofs, machine_memory_bytes()
@@ -135,7 +133,6 @@ def check_size(case: dict[str, Any]) -> None:
 
 def check(case: dict[str, Any]) -> None:
     """Cross-field checks of the FE tables."""
-    from ropefem.schema import CaseError
 
     ld, ct, mat = case["load"], case["contact"], case["material"]
     if ld["axial_force_N"] is not None and ld["axial_displacement_m"] is not None:

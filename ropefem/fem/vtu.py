@@ -17,7 +17,7 @@ import numpy as np
 from ropefem.fem.post import nodal_projection_per_body, principal, stresses, vertex_displacement, von_mises
 from ropefem.io import atomic_path
 
-__all__ = ["write_vtu", "solution_vtu", "VOIGT"]
+__all__ = ["write_vtu", "solution_vtu", "contact_vtu", "VOIGT"]
 
 #: order of the 6 stress components written as "stress" (ParaView's symmetric-tensor order)
 VOIGT = ("xx", "yy", "zz", "xy", "yz", "xz")
@@ -92,3 +92,25 @@ def solution_vtu(
     for name, v in (cell_data or {}).items():
         cd[name] = np.asarray(v)
     return write_vtu(path, nf.points, nf.cells, pd, cd)
+
+
+def contact_vtu(path: str | Path, mesh: Any, op: Any, u: np.ndarray) -> None:
+    """The slave contact facets as triangles with the facet-averaged contact pressure (Pa), gap (m)
+    and pair index of ``op`` (a ``contact.ContactOperator``) at the displacement ``u``."""
+    p = op.pressure(u)
+    g = op.gap(u)
+    fac = np.concatenate([r.slave_facet for r in op.pairs])
+    uf, inv = np.unique(fac, return_inverse=True)
+    wsum = np.bincount(inv, weights=op.w)
+    pf = np.bincount(inv, weights=op.w * p) / wsum
+    gf = np.bincount(inv, weights=op.w * g) / wsum
+    pair = np.bincount(inv, weights=op.row_pair.astype(float)) / np.bincount(inv)
+    verts = mesh.facets[:, uf]
+    uv, vinv = np.unique(verts.ravel(), return_inverse=True)
+    write_vtu(
+        path,
+        mesh.p[:, uv].T,
+        vinv.reshape(3, -1).T,
+        cell_data={"contact_pressure": pf, "gap": gf, "pair": np.rint(pair).astype(np.int32)},
+        cell_type="triangle",
+    )

@@ -30,9 +30,11 @@ tests to run the batch machinery with cheap stand-in stages).
 
 from .artifacts import _cached_history, _cached_mesh, _cached_solution, _read_loads_csv
 from .keys import case_key, loads_key, mesh_key, solution_key, strip_timings
+from .levels import LevelSummary
 from .prepare import Prepared, load_machine, load_source, prepare
 from .run import RUN_WRITES, RunResult, input_files, run, run_case
 from .stages import STAGES, StageFailed, StageUnavailable, check_stages, get_stage, has_duty_cycle, required_stages
+from .sweep import LoadSweep
 
 __all__ = [
     "STAGES",
@@ -44,6 +46,8 @@ __all__ = [
     "has_duty_cycle",
     "Prepared",
     "RunResult",
+    "LevelSummary",
+    "LoadSweep",
     "prepare",
     "run_case",
     "run",

@@ -9,6 +9,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from dynamics.history import LoadHistory
+
 from ..cache import check_entry, checked_cache, seal, staged
 from ..fsops import file_lock
 from ..io import write_json
@@ -16,6 +18,7 @@ from ..progress import status
 from ..schema import CaseError
 from .keys import loads_key, mesh_key, solution_key
 from .stages import get_stage
+from .sweep import LoadSweep
 
 
 def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
@@ -31,7 +34,6 @@ def _usable(folder: Path, required: tuple[str, ...], progress: bool) -> bool:
 
 
 def _read_loads_csv(path: Path) -> Any:
-    from dynamics.history import LoadHistory
 
     try:
         return LoadHistory.read_csv(path)
@@ -77,7 +79,6 @@ def _write_history(hist: Any, folder: Path) -> Path:
 
 def _read_history(folder: Path) -> Any:
     """Read back from the CSV even on a miss, so a cached and a fresh run use identical numbers."""
-    from dynamics.history import LoadHistory
 
     meta = json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else {}
     return LoadHistory.read_csv(folder / "loads.csv", meta=meta)
@@ -111,21 +112,19 @@ def _cached_solution(
     force_N: float | None,
     cache: Path,
     progress: bool,
-    warm: dict[str, Any] | None = None,
+    sweep: LoadSweep | None = None,
 ) -> tuple[Path, str, bool]:
-    """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve."""
+    """Folder holding ``solution.vtu``, ``results.json``, ``timings.json`` of one solve (of
+    ``sweep``, the load sweep it belongs to, when given)."""
     key = solution_key(case, force_N)
     folder = cache / "solutions" / key
     hit = _usable(folder, ("results.json",), progress)
     if not hit:
         with file_lock(cache / "locks" / f"solution-{key}.lock"):
             if not _usable(folder, ("results.json",), progress):
-                kw = {"warm": warm} if warm is not None else {}
-                sol = get_stage("solve_case")(case, mesh, axial_force_N=force_N, progress=progress, **kw)
+                sol = (sweep or LoadSweep(case, mesh, progress)).solve(force_N)
                 with staged(folder) as tmp:
-                    sol.write(tmp)
-                    if not (tmp / "timings.json").is_file():
-                        write_json(tmp / "timings.json", getattr(sol, "timings", {}))
+                    get_stage("write_solution")(sol, tmp)
                     seal(tmp)
             else:
                 hit = True

@@ -13,13 +13,18 @@ from typing import Any
 
 from .. import __version__
 from ..cache import link_tree
+from ..case import load_case
+from ..fem.results import FEResults
 from ..folders import OutputClaim, check_apart, claim_output, output_folder
 from ..io import write_json
 from ..progress import status
+from ..report import plot_history, write_report
 from .artifacts import _cached_mesh, _cached_solution
 from .keys import case_key, strip_timings
+from .levels import LevelSummary, layer_table, level_flags
 from .prepare import Prepared, _cache, prepare
 from .stages import _step, get_stage
+from .sweep import LoadSweep
 
 
 @dataclass
@@ -28,64 +33,6 @@ class RunResult:
     results: dict[str, Any]  # results.json (deterministic)
     timings: dict[str, Any]  # timings.json
     figures: list[str]  # PNGs relative to out_dir
-
-
-def _wires(res: dict[str, Any]) -> list[dict[str, Any]]:
-    """The wires of a solve's results (the FE stage lists the sheave too, with layer < 0)."""
-    return [w for w in res.get("wires", []) if int(w.get("layer", 0)) >= 0 and w.get("name") != "sheave"]
-
-
-def _level_summary(res: dict[str, Any], force_N: float | None, key: str, rel: str) -> dict[str, Any]:
-    wires = _wires(res)
-    hot = max(
-        (w for w in wires if w.get("max_von_mises_Pa") is not None), key=lambda w: w["max_von_mises_Pa"], default=None
-    )
-    return {
-        "axial_force_N": force_N if force_N is not None else res.get("applied_axial_force_N"),
-        "solution_key": key,
-        "dir": rel,
-        "converged": res.get("converged"),
-        "newton_iterations": res.get("newton_iterations"),
-        "dofs": res.get("dofs"),
-        "reaction_force_N": res.get("reaction_force_N"),
-        "axial_strain": res.get("axial_strain"),
-        "end_torque_Nm": res.get("end_torque_Nm"),
-        "max_von_mises_Pa": hot.get("max_von_mises_Pa") if hot else None,
-        "max_principal_Pa": max(
-            (w["max_principal_Pa"] for w in wires if w.get("max_principal_Pa") is not None), default=None
-        ),
-        "hot_spot": (
-            {"wire": hot.get("name", hot.get("id")), "layer": hot.get("layer"), "location_m": hot.get("location_m")}
-            if hot
-            else None
-        ),
-        "flags": res.get("flags", []),
-    }
-
-
-def _layer_table(res: dict[str, Any]) -> list[dict[str, Any]]:
-    """Per layer: wire count, mean wire axial force (N), max von Mises and principal (Pa)."""
-    layers: dict[int, list[dict[str, Any]]] = {}
-    for w in _wires(res):
-        layers.setdefault(int(w.get("layer", 0)), []).append(w)
-    rows = []
-    for layer in sorted(layers):
-        ws = layers[layer]
-        forces = [w["axial_force_N"] for w in ws if w.get("axial_force_N") is not None]
-        rows.append(
-            {
-                "layer": layer,
-                "n_wires": len(ws),
-                "mean_axial_force_N": sum(forces) / len(forces) if forces else None,
-                "max_von_mises_Pa": max(
-                    (w["max_von_mises_Pa"] for w in ws if w.get("max_von_mises_Pa") is not None), default=None
-                ),
-                "max_principal_Pa": max(
-                    (w["max_principal_Pa"] for w in ws if w.get("max_principal_Pa") is not None), default=None
-                ),
-            }
-        )
-    return rows
 
 
 def _history_summary(hist: Any, rope: str, key: str) -> dict[str, Any]:
@@ -190,12 +137,12 @@ def run_case(
         with _step(f"FE solve at {len(prep.levels_N)} load level(s)", 3, n_steps) as t:
             levels, solutions = _solve_levels(case, mesh, prep.levels_N, cache, tmp, timings, progress)
         timings["solve_s"] = t.seconds
-        results["levels"] = levels
-        top = max(range(len(levels)), key=lambda j: levels[j]["axial_force_N"] or 0.0)
-        top_res = json.loads((tmp / levels[top]["dir"] / "results.json").read_text())
-        results["layers"] = _layer_table(top_res)
-        results["contact_pairs"] = strip_timings(top_res.get("contact_pairs", []))
-        flags = _level_flags(levels, case["material"]["yield_strength_Pa"])
+        results["levels"] = [lv.to_json() for lv in levels]
+        top = max(levels, key=lambda lv: lv.axial_force_N or 0.0)
+        top_res = solutions[float(top.axial_force_N or 0.0)]
+        results["layers"] = layer_table(top_res)
+        results["contact_pairs"] = [p.to_json() for p in top_res.contact_pairs]
+        flags = level_flags(levels, case["material"]["yield_strength_Pa"])
         # 4. fatigue
         if prep.with_fatigue:
             with _step("fatigue", 4, n_steps) as t:
@@ -212,13 +159,11 @@ def run_case(
         results["flags"] = _unique_flags(flags)
         # 5. figures and report
         with _step("renders and report", 5, n_steps) as t:
-            figures = _figures(case, prep, mesh, levels[top], tmp, render)
+            figures = _figures(case, prep, mesh, top, tmp, render)
             results["figures"] = figures
             write_json(tmp / "results.json", results)
             timings["total_s"] = time.perf_counter() - t_start
             if report:
-                from ..report import write_report
-
                 write_report(tmp, results, timings, yield_Pa=case["material"]["yield_strength_Pa"])
         timings["renders_s"] = t.seconds
         write_json(tmp / "timings.json", timings)
@@ -233,82 +178,55 @@ def _solve_levels(
     tmp: Path,
     timings: dict[str, Any],
     progress: bool,
-) -> tuple[list[dict[str, Any]], dict[float, dict[str, Any]]]:
+) -> tuple[list[LevelSummary], dict[float, FEResults]]:
     """Each load level's solution (cached), linked into ``tmp/solve/level_NN``; (level summaries
     in ascending order, results by force).  Per-level times and cache hits go to ``timings``."""
     # the active set and the (load-scaled) field are carried from level to level, from the
     # highest load down: a warm start from a higher load needs fewer Newton steps than one from a
     # lower load (contact zones shrink rather than grow; on the 81 k-DOF 1x36, 50 -> 33 kN took
     # 6 steps, 50 -> 75 kN 10, cold 11)
-    warm: dict[str, Any] = {}
-    by_index: dict[int, dict[str, Any]] = {}
-    solutions: dict[float, dict[str, Any]] = {}
+    sweep = LoadSweep(case, mesh, progress)
+    by_index: dict[int, LevelSummary] = {}
+    solutions: dict[float, FEResults] = {}
     solve_t: dict[str, float] = {}
     for i in sorted(range(len(levels_N)), key=lambda j: -(levels_N[j] or 0.0)):
         force = levels_N[i]
         t0 = time.perf_counter()
-        folder, skey, hit = _cached_solution(case, mesh, force, cache, progress, warm)
+        folder, skey, hit = _cached_solution(case, mesh, force, cache, progress, sweep)
         rel = f"solve/level_{i:02d}"
         link_tree(folder, tmp / rel)
-        res = json.loads((folder / "results.json").read_text())
-        level = _level_summary(res, force, skey, rel)
+        res = FEResults.from_json(json.loads((folder / "results.json").read_text()))
+        level = LevelSummary.of(res, force, skey, rel)
         by_index[i] = level
-        solutions[float(level["axial_force_N"] or 0.0)] = res
+        solutions[float(level.axial_force_N or 0.0)] = res
         solve_t[rel] = round(time.perf_counter() - t0, 3)
         if hit:
             timings.setdefault("cache_hits", []).append(rel)
         status(
-            f"    level {i}: F = {level['axial_force_N']:.6g} N, "
-            f"max von Mises {(level['max_von_mises_Pa'] or float('nan')) / 1e6:.1f} MPa" + (" (cached)" if hit else "")
+            f"    level {i}: F = {level.axial_force_N:.6g} N, "
+            f"max von Mises {(level.max_von_mises_Pa or float('nan')) / 1e6:.1f} MPa" + (" (cached)" if hit else "")
         )
     timings["solve_levels_s"] = solve_t
     return [by_index[i] for i in sorted(by_index)], solutions
 
 
-def _level_flags(levels: list[dict[str, Any]], yield_Pa: float) -> list[dict[str, Any]]:
-    """The FE flags of every level (with its index), and one for levels whose peak von Mises is
-    above yield (linear elasticity is not valid there: said next to the numbers)."""
-    flags = [
-        dict(f, level=i) if isinstance(f, dict) else {"level": i, "reason": str(f)}
-        for i, lv in enumerate(levels)
-        for f in (lv["flags"] or [])
-    ]
-    above = [i for i, lv in enumerate(levels) if (lv["max_von_mises_Pa"] or 0.0) > yield_Pa]
-    if above:
-        flags.append(
-            {
-                "where": "strand",
-                "quantity": "max_von_mises_Pa",
-                "levels": above,
-                "yield_strength_Pa": yield_Pa,
-                "reason": "von Mises above the yield strength: linear elasticity not valid there",
-            }
-        )
-    return flags
-
-
-def _figures(
-    case: dict[str, Any], prep: Prepared, mesh: Any, top: dict[str, Any], tmp: Path, render: bool
-) -> list[str]:
+def _figures(case: dict[str, Any], prep: Prepared, mesh: Any, top: LevelSummary, tmp: Path, render: bool) -> list[str]:
     """The PNGs (relative to ``tmp``): the load history, the renders of the top level, the fatigue plots."""
     figures: list[str] = []
     if prep.with_fatigue:
-        from ..report import plot_history
-
         loads_png = plot_history(prep.history, case["duty_cycle"]["rope"], tmp / "dynamics" / "loads.png")
         figures.append(loads_png.relative_to(tmp).as_posix())
     if render:
         from ..render import render_solution
 
-        vtu = tmp / top["dir"] / "solution.vtu"
+        vtu = tmp / top.dir / "solution.vtu"
         if vtu.is_file():
-            hs = top["hot_spot"] or {}
             pngs = render_solution(
                 vtu,
                 tmp / "figures",
                 info=_mesh_info(mesh),
-                hot_spot_m=hs.get("location_m"),
-                hot_value_Pa=top["max_von_mises_Pa"],
+                hot_spot_m=top.hot_spot.location_m if top.hot_spot else None,
+                hot_value_Pa=top.max_von_mises_Pa,
             )
             figures += [p.relative_to(tmp).as_posix() for p in pngs]
     if prep.with_fatigue:
@@ -330,6 +248,5 @@ def _mesh_info(mesh: Any) -> dict[str, Any]:
 
 def run(case_path: str | Path, out_dir: str | Path, **kw: Any) -> RunResult:
     """Load, validate and run the case file ``case_path`` (convenience for Python users)."""
-    from ..case import load_case
 
     return run_case(load_case(case_path), out_dir, **kw)

@@ -10,14 +10,15 @@ from contextlib import contextmanager
 from typing import Any
 
 from ..progress import stage as stage_timer
-from ..schema import CaseError
+from ..schema import CaseError, Refused
 
 #: stage function -> "module:attribute" (see docs/architecture.md)
 STAGES: dict[str, str] = {
     "load_machine_case": "ropefem.case:load_machine_case",
     "simulate": "dynamics:simulate",
     "build_mesh": "geometry:build_mesh",
-    "solve_case": "ropefem.fem:solve_case",
+    "build_problem": "ropefem.fem:build_problem",
+    "write_solution": "ropefem.solution_io:write_solution",
     "load_levels": "ropefem.fatigue:load_levels",
     "assess": "ropefem.fatigue:assess",
 }
@@ -28,7 +29,8 @@ _STAGE_OF = {
     "load_machine_case": "dynamics",
     "simulate": "dynamics",
     "build_mesh": "geometry",
-    "solve_case": "FE",
+    "build_problem": "FE",
+    "write_solution": "FE",
     "load_levels": "fatigue",
     "assess": "fatigue",
 }
@@ -44,7 +46,7 @@ def _step(name: str, index: int, total: int) -> Iterator[Any]:
     try:
         with stage_timer(name, index, total) as t:
             yield t
-    except (CaseError, StageUnavailable, StageFailed, KeyboardInterrupt):
+    except (CaseError, Refused, StageUnavailable, StageFailed, KeyboardInterrupt):
         raise
     except Exception as exc:  # noqa: BLE001 - re-raised with the stage named, cause chained
         first = str(exc).splitlines()[0] if str(exc) else ""
@@ -94,7 +96,7 @@ def required_stages(case: dict[str, Any], stages: str = "full") -> list[str]:
 
     ``stages="solve"`` runs only mesh + one solve at ``load.axial_force_N`` (batch load sweeps).
     """
-    names = ["build_mesh", "solve_case"]
+    names = ["build_mesh", "build_problem", "write_solution"]
     if stages == "full" and has_duty_cycle(case):
         dyn = [] if case["duty_cycle"].get("loads_csv") else ["load_machine_case", "simulate"]
         names = [*dyn, *names, "load_levels", "assess"]

@@ -14,11 +14,15 @@ import time
 from typing import Any
 
 import numpy as np
+from skfem import Basis, ElementTetP1, ElementVector, MeshTet
 
-from .contact import RigidPlane, Surface, assemble_operator, build_pair, build_rigid
-from .friction import STICK, build_friction, solve_frictional
-from .newton import Controls
-from .testing import _gmsh, _load, classify_boundary, hertz_boundaries
+from ropefem.fem.assembly import elasticity_matrix
+from ropefem.fem.contact import RigidPlane, Surface, assemble_operator, build_pair, build_rigid
+from ropefem.fem.friction import STICK, build_friction
+from ropefem.fem.frictional import solve_frictional
+from ropefem.fem.newton import Controls, NewtonOptions
+
+from .meshes import _gmsh, classify_boundary, extruded_pair, hertz_boundaries
 
 __all__ = ["block_on_plane", "block_controls", "cylinders_mesh", "cattaneo_cylinders"]
 
@@ -27,10 +31,6 @@ def block_on_plane(
     nu: float, *, edge_m: float = 1e-3, n: int = 4, E_Pa: float = 200e9, penalty_factor: float = 10.0
 ) -> dict[str, Any]:
     """Cube [0, edge]^3 (P1, n^3 hexes split into tets) on the rigid plane z = 0."""
-    from skfem import Basis, ElementTetP1, ElementVector, MeshTet
-
-    from .assembly import elasticity_matrix
-
     x = np.linspace(0, edge_m, n + 1)
     m = MeshTet.init_tensor(x, x, x)
     bd = classify_boundary(
@@ -76,19 +76,8 @@ def cylinders_mesh(R_m: float, thickness_m: float, h_fine_m: float, fine_radius_
     bot, _ = occ.intersect([(2, d1)], [(2, r1)])
     d2, r2 = occ.addDisk(0, R + gap_m, 0, R, R), occ.addRectangle(-R, gap_m, 0, 2 * R, R)
     top, _ = occ.intersect([(2, d2)], [(2, r2)])
-    occ.synchronize()
-    e1 = occ.extrude(bot, 0, 0, thickness_m, numElements=[1])
-    e2 = occ.extrude(top, 0, 0, thickness_m, numElements=[1])
-    occ.synchronize()
-    f = gmsh.model.mesh.field.add("MathEval")
-    gmsh.model.mesh.field.setString(
-        f, "F", f"Min({R / 4:.9f}, {h_fine_m:.9f} + 0.25*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
-    )
-    gmsh.model.mesh.field.setAsBackgroundMesh(f)
-    gmsh.model.addPhysicalGroup(3, [x[1] for x in e1 if x[0] == 3], name="bottom")
-    gmsh.model.addPhysicalGroup(3, [x[1] for x in e2 if x[0] == 3], name="top")
-    gmsh.model.mesh.generate(3)
-    return _load(gmsh)
+    size = f"Min({R / 4:.9f}, {h_fine_m:.9f} + 0.25*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
+    return extruded_pair(gmsh, bot, top, thickness_m, size)
 
 
 def cattaneo_cylinders(
@@ -108,10 +97,6 @@ def cattaneo_cylinders(
     solution and the measured b (second moment of the pressure), stick half-width c (half the
     extent of the sticking points), the stick-zone centre offset, the Q balance, and the
     Cattaneo reference c = b sqrt(1 - ratio) (Johnson 1985, sec. 7.2)."""
-    from skfem import Basis, ElementTetP1, ElementVector
-
-    from .assembly import elasticity_matrix
-
     t0, c0 = time.perf_counter(), time.process_time()
     R, T = R_m, thickness_m
     gap = 1e-9
@@ -147,7 +132,7 @@ def cattaneo_cylinders(
         op,
         fr,
         ctl,
-        rtol=1e-8,
+        options=NewtonOptions(rtol=1e-8),
         path=[(1.0, {"press": P, "shear": 0.0}), (1.0, {"press": P, "shear": Q})],
     )
     assert res.pressure is not None and res.traction is not None and res.status is not None

@@ -1,4 +1,5 @@
-"""Small gmsh meshes of verification problems (used by tests/test_contact_* and bench/verify_*).
+"""Small gmsh meshes of the verification problems (the contact, friction and solver studies of
+``make verify`` and their tests).
 
 * :func:`hertz_cylinders_mesh`: two quarter-cylinders touching along a generatrix, extruded by
   one element layer (plane strain with u_z = 0 on both faces), refined at the contact line.
@@ -18,8 +19,7 @@ __all__ = [
     "hertz_boundaries",
     "rod_mesh",
     "classify_boundary",
-    "TINY_1X6_TOML",
-    "UJ_1X6_STRAND_TOML",
+    "extruded_pair",
 ]
 
 
@@ -68,14 +68,21 @@ def hertz_cylinders_mesh(
     d2 = occ.addDisk(0, R + gap_m, 0, R, R)
     r2 = occ.addRectangle(0, gap_m, 0, R, R)
     t, _ = occ.intersect([(2, d2)], [(2, r2)])
+    size = f"Min({h_coarse_m:.9f}, {h_fine_m:.9f} + {growth:.9f}*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
+    return extruded_pair(gmsh, b, t, thickness_m, size)
+
+
+def extruded_pair(gmsh, bottom, top, thickness_m: float, size_expr: str):
+    """Extrude two planar faces by ``thickness_m`` in one element layer, mesh them with the element
+    size ``size_expr`` (a gmsh MathEval of x, y) and return the skfem mesh with the volumes
+    'bottom' and 'top'."""
+    occ = gmsh.model.occ
     occ.synchronize()
-    e1 = occ.extrude(b, 0, 0, thickness_m, numElements=[1])
-    e2 = occ.extrude(t, 0, 0, thickness_m, numElements=[1])
+    e1 = occ.extrude(bottom, 0, 0, thickness_m, numElements=[1])
+    e2 = occ.extrude(top, 0, 0, thickness_m, numElements=[1])
     occ.synchronize()
     f = gmsh.model.mesh.field.add("MathEval")
-    gmsh.model.mesh.field.setString(
-        f, "F", f"Min({h_coarse_m:.9f}, {h_fine_m:.9f} + {growth:.9f}*Max(0, Sqrt(x*x+y*y) - {fine_radius_m:.9f}))"
-    )
+    gmsh.model.mesh.field.setString(f, "F", size_expr)
     gmsh.model.mesh.field.setAsBackgroundMesh(f)
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e1 if x[0] == 3], name="bottom")
     gmsh.model.addPhysicalGroup(3, [x[1] for x in e2 if x[0] == 3], name="top")
@@ -129,36 +136,3 @@ def hertz_boundaries(
         "tcurv": lambda x, y, z: y > 0,
     }
     return classify_boundary(mesh, tests)
-
-
-#: The [strand] tables of Utting & Jones' 1x6 strand (core 3.94 mm, six 3.73 mm wires, 115.34 mm lay).
-UJ_1X6_STRAND_TOML = """
-[strand]
-construction = "1x6"
-core_diameter_m = 3.94e-3
-[[strand.layers]]
-n_wires = 6
-wire_diameter_m = 3.73e-3
-lay_length_m = 0.11534
-direction = "Z"
-"""
-
-#: A short straight 1x6 strand case (P1, direct solver, 30 mm): the smallest real strand solve,
-#: shared by the CLI and friction tests and the friction verification study.
-TINY_1X6_TOML = (
-    '\nname = "tiny-1x6"'
-    + UJ_1X6_STRAND_TOML
-    + """[placement]
-kind = "straight"
-length_m = 0.03
-[mesh]
-elements_per_diameter = 2.5
-[material]
-youngs_modulus_Pa = 188e9
-[load]
-axial_force_N = 20000.0
-[solver]
-order = 1
-linear_solver = "direct"
-"""
-)
