@@ -9,6 +9,7 @@ import numpy as np
 from ropefem.io import atomic_path, write_json
 
 from .history import LoadHistory
+from .params import IDX
 
 __all__ = ["history_from_run", "summary", "write_outputs", "plot"]
 
@@ -81,7 +82,6 @@ def history_from_run(case: dict, run) -> LoadHistory:
 
 
 def _i(k):
-    from .params import IDX
 
     return IDX[k]
 

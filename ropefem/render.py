@@ -19,6 +19,7 @@ geometry, no anti-aliasing.  Views (see :func:`render_solution`):
 from __future__ import annotations
 
 import ctypes.util
+import json
 import math
 import os
 from collections.abc import Sequence
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .io import atomic_path
 
@@ -119,8 +121,6 @@ def local_axis(grid: Any, point: np.ndarray, info: dict | None = None) -> np.nda
     falls back to the longest bounding-box extent."""
     wire = _cell_ids(grid, "wire")
     if wire is not None and np.any(wire == 0):
-        from scipy.spatial import cKDTree
-
         core = grid.extract_cells(np.flatnonzero(wire == 0))
         pts = np.asarray(core.points)
         k = min(len(pts), 400)
@@ -430,8 +430,6 @@ def render_solution(
     if (vtu.parent / "contact.vtu").is_file():
         contact = pv.read(str(vtu.parent / "contact.vtu"))
         if (vtu.parent / "results.json").is_file():
-            import json
-
             pairs = json.loads((vtu.parent / "results.json").read_text()).get("contact_pairs", [])
             sheave_pairs = [k for k, pr in enumerate(pairs) if any("sheave" in str(n) for n in pr.get("names", []))]
     out = Path(out_dir)

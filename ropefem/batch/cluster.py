@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
+from ..pipeline import get_stage
 from ..schema import Refused
 
 #: malloc setting of the local workers (and of the benchmark's serial run): transparent huge
@@ -72,7 +74,6 @@ def _worker_config(retries: int) -> dict[str, Any]:
 def dask_setup(worker: Any = None) -> None:
     """Worker preload hook (``distributed.worker.preload``): import the stage modules named in
     ``$ROPEFEM_PRELOAD_STAGES`` so the first case does not pay for the imports.  Never fails."""
-    from ..pipeline import get_stage
 
     names = list(filter(None, os.environ.get("ROPEFEM_PRELOAD_STAGES", "").split(",")))
     for name in names:
@@ -114,8 +115,6 @@ def _client(
     config = _worker_config(retries)
     config["distributed.nanny.pre-spawn-environ"]["ROPEFEM_PRELOAD_STAGES"] = ",".join(stages)
     with dask.config.set(config):
-        import warnings
-
         with warnings.catch_warnings():  # "port 8787 in use" of the scheduler's loopback health server
             warnings.simplefilter("ignore", UserWarning)
             cluster = LocalCluster(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from collections.abc import Sequence
@@ -11,7 +12,6 @@ from typing import Any
 
 def _manifest_append(path: Path, record: dict[str, Any]) -> None:
     """One JSON line, appended with a single write under an exclusive lock."""
-    import fcntl
 
     line = (json.dumps(record, sort_keys=True, default=str) + "\n").encode()
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import os
+import pickle
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..pipeline import _cached_history, _cached_mesh, has_duty_cycle, load_source, mesh_key
+from ..progress import status as say
 from .spec import Batch
 
 
@@ -21,11 +25,6 @@ def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: d
     strand; measured), and the batch must give the serial run's results.  A failure is left to
     the case itself, which meshes again on its worker and reports the error with its retries.
     """
-    import pickle
-    import subprocess
-
-    from ..pipeline import mesh_key
-    from ..progress import status as say
 
     firsts: dict[str, int] = {}
     for i in todo:
@@ -62,7 +61,6 @@ def _prebuild(batch: Batch, todo: Sequence[int], cache: Path, lanes: int, env: d
 
 def _prebuild_one(case: dict[str, Any], stages: str, cache: str, progress: bool) -> None:
     """Subprocess body of :func:`_prebuild`: one case's load history and mesh, into the cache."""
-    from ..pipeline import _cached_history, _cached_mesh, has_duty_cycle, load_source
 
     if not progress:
         os.environ["ROPEFEM_QUIET"] = "1"
