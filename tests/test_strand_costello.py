@@ -41,11 +41,13 @@ SETUPS = {  # end rotation -> (order, elements per diameter, length m)
 TOL = 0.03
 
 
-def costello_on_mesh(case, info):
-    """Costello on the mesh's section areas (volume / exact volume per wire, core and layer)."""
+def costello_on_mesh(case, info, results):
+    """Costello on the section areas the FE integrates (its volume per wire / the exact helical
+    wire's: a few % short on straight-sided tetrahedra, ~1 on the curved P2 geometry)."""
     w = info["wires"]
-    s_core = w[0]["volume_m3"] / w[0]["analytic_volume_m3"]
-    s_hel = sum(x["volume_m3"] for x in w[1:]) / sum(x["analytic_volume_m3"] for x in w[1:])
+    vol = [x["fe_volume_m3"] for x in results["wires"]]
+    s_core = vol[0] / w[0]["analytic_volume_m3"]
+    s_hel = sum(vol[1:]) / sum(x["analytic_volume_m3"] for x in w[1:])
     return SimpleStrand(
         w[0]["diameter_m"] / 2,
         w[1]["diameter_m"] / 2,
@@ -73,8 +75,9 @@ def test_strand_stiffness_and_core_share(tmp_path, end_rotation):
     case["load"]["end_rotation"] = end_rotation
     mesh = build_mesh(case, cache_dir=tmp_path, progress=False)
     r = solve_case(case, mesh, axial_force_N=FORCE_N, progress=False).results.to_json()
-    assert r["converged"] and r["newton_iterations"] <= 15
-    strand = costello_on_mesh(case, mesh.info)
+    first = [h for h in r["newton_history"] if h.get("augmentation", 0) == 0]
+    assert r["converged"] and len(first) <= 15 and r["newton_iterations"] <= 30  # penalty solve, then Uzawa
+    strand = costello_on_mesh(case, mesh.info, r)
     k_fe = FORCE_N / r["axial_strain_mid"]
     wires = r["wires"]
     total = sum(w["axial_force_N"] for w in wires)

@@ -64,9 +64,12 @@ def lame(E: Any, nu: Any) -> tuple[np.ndarray, np.ndarray]:
     return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
 
 
-def _is_curved(mesh) -> bool:
+def is_curved(mesh) -> bool:
     """True for scikit-fem's quadratic-geometry tet mesh (MeshTet2, a subclass of MeshTet1)."""
     return isinstance(mesh, MeshTet2)
+
+
+_is_curved = is_curved
 
 
 def _check_basis(basis, curved_ok: bool = False) -> None:
@@ -318,16 +321,48 @@ def mass_matrix(basis, density_elem, *, pattern: ElasticityPattern | None = None
     return pat.to_matrix(comp, fmt)
 
 
+def ref_shape(basis, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Scalar shape functions (nq, nb) and their reference gradients (nq, nb, 3) at X (3, nq)."""
+    selem = basis.elem.elem
+    nb = selem.doflocs.shape[0]
+    phi = np.empty((X.shape[1], nb))
+    dphi = np.empty((X.shape[1], nb, 3))
+    for a in range(nb):
+        v, g = selem.lbasis(X, a)
+        phi[:, a], dphi[:, a, :] = np.asarray(v), np.asarray(g).T
+    return phi, dphi
+
+
+def curved_geometry(basis, X: np.ndarray, chunk: int = 20000):
+    """Per chunk of elements of a curved MeshTet2 basis: (slice, inverse Jacobians (e, q, 3, 3),
+    det J (e, q), points (e, q, 3)) of the isoparametric P2 map at reference points X."""
+    phi, dphi = ref_shape(basis, X)
+    Xn = node_coordinates(basis).T  # (nnodes, 3)
+    T = scalar_dofs(basis).T  # (ne, nb)
+    for s in range(0, T.shape[0], chunk):
+        sl = slice(s, min(s + chunk, T.shape[0]))
+        XE = Xn[T[sl]]  # (e, nb, 3)
+        J = np.einsum("eai,qak->eqik", XE, dphi, optimize=True)
+        yield sl, np.linalg.inv(J), np.linalg.det(J), np.einsum("eai,qa->eqi", XE, phi, optimize=True)
+
+
 def body_force_vector(basis, density_elem, g_m_s2=(0.0, 0.0, -9.81)) -> np.ndarray:
     """Load vector (N) of the body force rho * g (gravity), ``g_m_s2`` in m/s^2."""
-    _check_basis(basis)
+    _check_basis(basis, curved_ok=True)
     tind = _tind(basis)
     ne = tind.shape[0]
     rho = _elem_arrays(density_elem, ne, "density_elem")
     selem = basis.elem.elem
     phi, _, _, W = _ref_grads(selem, int(selem.maxdeg))
-    _, detJ = _affine(basis.mesh, tind)
-    fe = (rho * detJ)[:, None] * (W @ phi)[None, :]  # (ne, nb): int rho phi_a dV
+    if is_curved(basis.mesh):  # |det J| varies inside a curved element
+        X, Wq = get_quadrature(basis.mesh.refdom, 2 * int(selem.maxdeg))
+        phq, _ = ref_shape(basis, X)
+        fe = np.empty((ne, phq.shape[1]))
+        for sl, _, det, _ in curved_geometry(basis, X):
+            fe[sl] = rho[sl, None] * np.einsum("eq,q,qa->ea", np.abs(det), Wq, phq)
+    else:
+        _, detJ = _affine(basis.mesh, tind)
+        fe = (rho * detJ)[:, None] * (W @ phi)[None, :]  # (ne, nb): int rho phi_a dV
     T = scalar_dofs(basis)
     f = np.zeros(basis.N)
     g = np.asarray(g_m_s2, dtype=float)

@@ -12,10 +12,12 @@ from typing import Any
 import numpy as np
 from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector
 
+from geometry.mesh import quadratic_mesh
 from ropefem.progress import status
 
 from . import contact
 from .assembly import body_force_vector, elasticity_matrix
+from .augmented import AugmentedOptions
 from .bodies import body_layout, element_materials, separate_bodies
 from .contact_solvers import ContactAMGSolver, node_bodies
 from .friction import build_friction, mu_per_row
@@ -44,6 +46,9 @@ def build_problem(case: dict[str, Any], mesh: Any, progress: bool = False) -> Pr
     body_elem, bodies = body_layout(skm)
     skm, ndup = separate_bodies(skm, body_elem)
     order = int(sv["order"])
+    curved = order == 2 and sv.get("geometry", "curved") == "curved"
+    if curved:  # the same tetrahedra with their boundary edges on the true surfaces (isoparametric P2)
+        skm = quadratic_mesh(skm, mesh.p2_path)
     basis = Basis(skm, ElementVector(ElementTetP2() if order == 2 else ElementTetP1()), intorder=2)
     E_elem, nu_elem, rho = element_materials(mat, bodies, body_elem)
     T["setup_s"] = time.perf_counter() - t0
@@ -63,7 +68,7 @@ def build_problem(case: dict[str, Any], mesh: Any, progress: bool = False) -> Pr
     search = ct.get("search_distance_m") or 0.5 * h
     vn = contact.vertex_normals(skm, all_f, contact.outward_normals(skm, all_f)[0])
     rigid_sheave = ct.get("sheave", "deformable") == "rigid" and any(b["kind"] == "sheave" for b in bodies)
-    if rigid_sheave:  # the sheave body is held entirely (inert); the wires meet the exact torus groove
+    if rigid_sheave:  # the wires meet the exact torus groove instead of the sheave body
         surfaces = [s_ for s_ in surfaces if s_.kind != "sheave"]
     pairs = contact.find_pairs(skm, surfaces, search)
     build = dict(
@@ -95,7 +100,7 @@ def build_problem(case: dict[str, Any], mesh: Any, progress: bool = False) -> Pr
         say(f"solve: Coulomb friction, {ct.get('friction_load_steps', 4)} load increments, direct solver")
     solver, newton = _linear_solver(sv, basis, skm, body_elem, op, frictional=fric is not None)
     sheave_dofs = None
-    if rigid_sheave:
+    if rigid_sheave:  # the inert sheave body is held entirely
         sheave_id = [b["id"] for b in bodies if b["kind"] == "sheave"][0]
         sheave_dofs = np.unique(basis.element_dofs[:, body_elem == sheave_id])
     return Problem(
@@ -121,6 +126,16 @@ def build_problem(case: dict[str, Any], mesh: Any, progress: bool = False) -> Pr
         solver=solver,
         newton=newton,
         build_timings=T,
+        augmented=_augmented_options(ct) if fric is None else None,
+    )
+
+
+def _augmented_options(ct: dict[str, Any]) -> AugmentedOptions | None:
+    """Uzawa settings of ``[contact]`` (None: the plain penalty formulation)."""
+    if ct.get("formulation", "augmented-lagrangian") != "augmented-lagrangian":
+        return None
+    return AugmentedOptions(
+        max_updates=int(ct.get("max_augmentations", 12)), pressure_rtol=float(ct.get("pressure_rtol", 2e-2))
     )
 
 
@@ -205,7 +220,7 @@ def _linear_solver(
         # stalls; aggregate body by body instead (docs/fem-contact.md "Contact solver at scale").
         # A softer penalty in the first two steps of a cold solve settles the contact zones in
         # fewer steps; convergence is judged at the full penalty (docs/benchmarks.md)
-        solver = ContactAMGSolver(node_body=node_bodies(skm.t, body_elem, skm.p.shape[1]), **opts)
+        solver = ContactAMGSolver(node_body=node_bodies(skm.t, body_elem, skm.nvertices), **opts)
         newton = NewtonOptions(
             max_iter=newton.max_iter, rtol=newton.rtol, loose_rtol=1e-4, bordered=True, penalty_path=(0.1, 0.3)
         )

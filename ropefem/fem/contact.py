@@ -53,6 +53,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from .assembly import is_curved
+from .curved_surface import curved_slave_points, facet_nodes, project_to_quadratic
 from .rigid import RigidCylinder, RigidGroove, RigidPlane
 from .surface import (
     _mean_edge,
@@ -129,7 +131,13 @@ class ContactRows:
 
 @dataclass
 class ContactOperator:
-    """All contact rows stacked: g = B u + g0, p = eps max(-g, 0)."""
+    """All contact rows stacked: g = B u + g0; pressure p = max(lam - eps g, 0) with the
+    multipliers ``lam`` (Pa; zero: plain penalty, p = eps max(-g, 0)).
+
+    With multipliers the operator is the penalty operator of the shifted gap g - lam / eps
+    (Powell-Hestenes augmented Lagrangian, e.g. Wriggers 2006 sec. 6.3.3): the same tangent
+    B^T diag(w eps) B on the active rows, an extra offset force B^T (w lam); a point is active
+    where lam - eps g > 0. :mod:`ropefem.fem.augmented` updates ``lam`` (Uzawa)."""
 
     B: sp.csr_matrix
     g0: np.ndarray
@@ -138,16 +146,28 @@ class ContactOperator:
     row_pair: np.ndarray  # (nrows,) index into ``pairs``
     pairs: list[ContactRows]
     BT: sp.csr_matrix | None = None
+    lam: np.ndarray | None = None  # (nrows,) Pa
 
     def __post_init__(self) -> None:
-        self.BT = self.B.T.tocsr()
+        if self.BT is None:
+            self.BT = self.B.T.tocsr()
 
     @property
     def nrows(self) -> int:
         return int(self.g0.size)
 
+    @property
+    def g0_shifted(self) -> np.ndarray:
+        """The initial gap less lam / eps (m): the gap the penalty acts on."""
+        return self.g0 if self.lam is None else self.g0 - self.lam / self.eps
+
     def gap(self, u: np.ndarray) -> np.ndarray:
+        """The true gap (m) at the slave points (negative: penetration)."""
         return self.g0 + self.B @ u
+
+    def shifted_gap(self, u: np.ndarray) -> np.ndarray:
+        """g - lam / eps (m): negative exactly where the point is active."""
+        return self.g0_shifted + self.B @ u
 
     def with_penalty_scale(self, factor: float) -> ContactOperator:
         """The same rows with every penalty times ``factor`` (shares B and B^T: no new transpose)."""
@@ -155,9 +175,15 @@ class ContactOperator:
         out.eps = self.eps * float(factor)
         return out
 
+    def with_multipliers(self, lam: np.ndarray | None) -> ContactOperator:
+        """The same rows (sharing B and B^T) with the multipliers ``lam`` (Pa)."""
+        out = copy.copy(self)
+        out.lam = None if lam is None else np.asarray(lam, dtype=float)
+        return out
+
     def pressure(self, u: np.ndarray) -> np.ndarray:
         """Contact pressure (Pa) at the slave quadrature points."""
-        return self.eps * np.maximum(-self.gap(u), 0.0)
+        return self.eps * np.maximum(-self.shifted_gap(u), 0.0)
 
     def stiffness(self, active: np.ndarray) -> sp.csr_matrix:
         """K_c = B_A^T diag(w eps) B_A over the active rows only (N/m): its pattern is that of the
@@ -167,8 +193,9 @@ class ContactOperator:
         return (BA.T @ sp.diags(self.w[idx] * self.eps[idx]) @ BA).tocsr()
 
     def offset_force(self, active: np.ndarray) -> np.ndarray:
-        """-B^T (w eps active g0): the load vector (N) of the initial gaps on the active set."""
-        return -(self.BT @ (self.w * self.eps * active * self.g0))
+        """-B^T (w eps active (g0 - lam / eps)): the load vector (N) of the initial (shifted) gaps
+        on the active set."""
+        return -(self.BT @ (self.w * self.eps * active * self.g0_shifted))
 
     def force(self, u: np.ndarray) -> np.ndarray:
         """Contact force on the DOFs (N): f_c = B^T (w p), the pressure pushing the gap open."""
@@ -214,7 +241,18 @@ def find_pairs(mesh, surfaces: Sequence[Surface], search_m: float) -> list[tuple
 # --------------------------------------------------------------------------- contact rows
 
 
+def _curved_slave_points(mesh, s: Surface, order: int, qorder: int):
+    """Slave points, weights and flat normals on the true (quadratic) surface of a MeshTet2: no
+    sag correction is needed there."""
+    lamq, wq = triangle_rule(qorder)
+    n_s, _ = outward_normals(mesh, s.facets)
+    X, w, _ = curved_slave_points(facet_nodes(mesh, s.facets), lamq, wq, n_s)
+    return X, w, n_s, np.zeros(w.shape), trace_shape(lamq, order), lamq
+
+
 def _slave_points(mesh, basis, s: Surface, order: int, qorder: int, curvature: bool, vn: np.ndarray):
+    if is_curved(mesh):
+        return _curved_slave_points(mesh, s, order, qorder)
     lamq, wq = triangle_rule(qorder)
     n_s, A_s = outward_normals(mesh, s.facets)
     P = mesh.p.T
@@ -283,8 +321,12 @@ def build_pair(
     fs = idx // nq  # slave facet (local index)
     qs = idx % nq
     facing = np.einsum("ij,ij->i", n_m, n_s[fs]) < -0.5
+    curved = is_curved(mesh)
+    if curved:  # the closest point and normal of the quadratic master surface
+        lam_m, Ym, n_m, _ = project_to_quadratic(Xq[idx], facet_nodes(mesh, master.facets[mf]), n_m)
+        dmin = np.linalg.norm(Xq[idx] - Ym, axis=1)
     g = np.einsum("ij,ij->i", n_m, Xq[idx] - Ym)
-    if curvature:
+    if curvature and not curved:
         es_m = edge_sags(mesh, master.facets[mf], vn)
         g = g - sag_s[fs, qs] - sag_at(lam_m, es_m)
     keep = facing & (dmin < search_m + 1e-3 * search_m) & (g < search_m)
@@ -351,7 +393,7 @@ def build_rigid(
     nf, nq = w.shape
     Xq = X.reshape(-1, 3)
     g, n = obstacle.gap_normal(Xq)
-    g = g - sag_s.ravel()
+    g = g - sag_s.ravel()  # zero on a curved mesh: the points lie on the true surface
     fs = np.repeat(np.arange(nf), nq)
     keep = (g < search_m) & (np.einsum("ij,ij->i", n, n_s[fs]) < -0.5)
     if not keep.any():

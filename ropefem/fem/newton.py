@@ -147,6 +147,14 @@ class WarmStart:
     columns: Sequence[np.ndarray | None] | None = None
 
 
+def _penetration(op: ContactOperator, u: np.ndarray, shifted: np.ndarray) -> float:
+    """Largest penetration (m) of the true gap (the shifted one when there are no multipliers)."""
+    if not shifted.size:
+        return 0.0
+    g = shifted if op.lam is None else op.gap(u)
+    return float(max(0.0, -g.min()))
+
+
 def solve_contact(
     K: sp.spmatrix,
     f: np.ndarray,
@@ -202,7 +210,7 @@ class _ActiveSetNewton:
             self.tol0 = 0.025 * min((p.h_m for p in op.pairs), default=0.0)
         self.K, self.n, self.fixed, self.free, self.d = constrained_system(K, ctl)
         self.op_full = op
-        self.active = op.g0 <= self.tol0
+        self.active = op.g0_shifted <= self.tol0
         self.penalty_path = tuple(opt.penalty_path)
         if start is not None and len(start.active) == len(self.active):
             self.active = np.asarray(start.active, dtype=bool).copy()
@@ -354,7 +362,7 @@ class _ActiveSetNewton:
             if tighten == 0:
                 self.t_asm += t1 - t0
             self.t_sol += t2 - t1
-            g = op.gap(u) if op.nrows else np.zeros(0)
+            g = op.shifted_gap(u) if op.nrows else np.zeros(0)
             new, held = next_active_set(g, self.touched, op.row_pair, len(op.pairs), self.opt.first_contact_fraction)
             changed = int(np.count_nonzero(new != self.active))
             rel = self.residual(op, u, new)
@@ -367,7 +375,7 @@ class _ActiveSetNewton:
             "active": int(new.sum()),
             "changed": changed,
             "residual": rel,
-            "penetration_max_m": float(max(0.0, -g.min())) if g.size else 0.0,
+            "penetration_max_m": _penetration(op, u, g),
         }
         if eta is not None:
             rec["linear_rtol"] = eta

@@ -19,7 +19,17 @@ from typing import Any
 import numpy as np
 from skfem.quadrature import get_quadrature
 
-from ropefem.fem.assembly import _affine, _check_basis, _elem_arrays, _tind, lame, scalar_dofs
+from ropefem.fem.assembly import (
+    _affine,
+    _check_basis,
+    _elem_arrays,
+    _tind,
+    curved_geometry,
+    is_curved,
+    lame,
+    ref_shape,
+    scalar_dofs,
+)
 
 __all__ = [
     "Quadrature",
@@ -53,12 +63,18 @@ class Quadrature:
 
 
 def quadrature(basis, intorder: int = 2) -> Quadrature:
-    """Quadrature points and volume weights of order ``intorder`` on every basis element."""
-
-    _check_basis(basis)  # straight-sided tets (a curved MeshTet2 is refused: affine map used here)
+    """Quadrature points and volume weights of order ``intorder`` on every basis element (on a
+    curved ``MeshTet2`` from the isoparametric P2 map: the volume the FE integrates)."""
+    _check_basis(basis, curved_ok=True)
     tind = _tind(basis)
     X, W = get_quadrature(basis.mesh.refdom, intorder)
     bary = np.vstack([1.0 - X.sum(0), X]).T  # (nq, 4): P1 hat functions in mesh.t vertex order
+    if is_curved(basis.mesh):
+        x = np.empty((tind.size, X.shape[1], 3))
+        dV = np.empty((tind.size, X.shape[1]))
+        for sl, _, det, xq in curved_geometry(basis, X):
+            x[sl], dV[sl] = xq, np.abs(det) * W[None, :]
+        return Quadrature(X, x, dV, bary)
     _, detJ = _affine(basis.mesh, tind)
     pts = basis.mesh.p[:, basis.mesh.t[:, tind]]  # (3, 4, ne)
     x = np.einsum("qv,cve->eqc", bary, pts)
@@ -67,19 +83,20 @@ def quadrature(basis, intorder: int = 2) -> Quadrature:
 
 def displacement_gradient(basis, u: np.ndarray, X: np.ndarray) -> np.ndarray:
     """grad u (ne, nq, 3, 3), [i, j] = d u_i / d x_j, at reference points X (3, nq)."""
-    _check_basis(basis)
+    _check_basis(basis, curved_ok=True)
     u = np.asarray(u, dtype=float)
     if u.shape != (basis.N,):
         raise ValueError(f"displacement must have shape ({basis.N},), got {u.shape}")
-    selem = basis.elem.elem
-    nb = selem.doflocs.shape[0]
-    dphi = np.empty((X.shape[1], nb, 3))
-    for a in range(nb):
-        dphi[:, a, :] = np.asarray(selem.lbasis(X, a)[1]).T
+    _, dphi = ref_shape(basis, X)
     T = scalar_dofs(basis).T  # (ne, nb)
     tind = _tind(basis)
     U = u.reshape(-1, 3)
     out = np.empty((tind.shape[0], X.shape[1], 3, 3))
+    if is_curved(basis.mesh):
+        for sl, invJ, _, _ in curved_geometry(basis, X):
+            G = np.einsum("qak,eqkj->eqaj", dphi, invJ, optimize=True)
+            out[sl] = np.einsum("eai,eqaj->eqij", U[T[sl]], G, optimize=True)
+        return out
     for s in range(0, tind.shape[0], _CHUNK):
         sl = slice(s, min(s + _CHUNK, tind.shape[0]))
         invJ, _ = _affine(basis.mesh, tind[sl])

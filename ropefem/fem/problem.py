@@ -18,6 +18,7 @@ import numpy as np
 from ropefem.progress import NewtonBar, status
 
 from . import bcs
+from .augmented import AugmentedOptions, solve_augmented
 from .contact import ContactOperator
 from .friction import FrictionOperator
 from .frictional import pair_friction_summary, solve_frictional
@@ -106,6 +107,7 @@ class Problem:
     solver: Any
     newton: NewtonOptions
     build_timings: dict[str, float]
+    augmented: AugmentedOptions | None = None  # None: plain penalty
     solves: int = 0
 
     def load_of(self, axial_force_N: float | None) -> float:
@@ -131,6 +133,7 @@ class Problem:
         if self.held_dofs is not None:
             ctl.fixed = np.unique(np.concatenate([ctl.fixed, self.held_dofs]))
         load = self.load_of(axial_force_N)
+        op, updates = self.op, None  # the operator whose pressures are the answer (with multipliers: AL)
         warm = None
         if start is not None and len(start.warm.active) == self.op.nrows:
             ratio = load / start.load if load and start.load else 1.0
@@ -143,6 +146,11 @@ class Problem:
                 res: Any = solve_frictional(
                     self.K, self.f, self.op, self.friction, ctl, steps=steps, options=self.newton, progress=bar
                 )
+            elif self.augmented is not None and self.op.nrows:
+                ar = solve_augmented(
+                    self.K, self.f, self.op, ctl, self.solver, self.newton, self.augmented, start=warm, progress=bar
+                )
+                res, op, updates = ar.result, ar.op, ar.updates
             else:
                 res = solve_contact(self.K, self.f, self.op, ctl, self.solver, self.newton, start=warm, progress=bar)
         finally:
@@ -154,24 +162,39 @@ class Problem:
         )
         if not res.converged:
             raise NewtonError(f"contact Newton did not converge in {res.iterations} iterations", res.history)
+        if updates is not None and not ar.converged:
+            assert self.augmented is not None
+            raise NewtonError(
+                f"augmented Lagrangian: pressures still changing after {len(updates) - 1} updates "
+                f"(RMS change {updates[-1]['pressure_change_rel']:.2e} > {self.augmented.pressure_rtol:g})",
+                res.history,
+            )
         t = time.perf_counter()
         fld = stress_field(self.basis, res.u, self.E_elem, self.nu_elem, self.info)
-        results = self._results(res, fld, ctl, bc_meta)
+        results = self._results(res, fld, ctl, bc_meta, op, updates)
         T["post_s"] = time.perf_counter() - t
         T["total_s"] = time.perf_counter() - t0
         layer_of = np.array([b["layer"] for b in self.bodies])
         fields = SolutionFields(
-            self.basis, res.u, self.body_elem, self.E_elem, self.nu_elem, layer_of[self.body_elem], self.op, fld.sigma
+            self.basis, res.u, self.body_elem, self.E_elem, self.nu_elem, layer_of[self.body_elem], op, fld.sigma
         )
         nxt = LevelStart(WarmStart(res.active, res.columns), load) if self.friction is None else None
         return Solution(results, {k: round(v, 3) for k, v in T.items()}, fields, nxt)
 
-    def _results(self, res: Any, fld: StressField, ctl: Any, bc_meta: dict[str, Any]) -> FEResults:
+    def _results(
+        self,
+        res: Any,
+        fld: StressField,
+        ctl: Any,
+        bc_meta: dict[str, Any],
+        op: ContactOperator,
+        updates: list[dict[str, Any]] | None,
+    ) -> FEResults:
         info, ld, sv = self.info, self.case["load"], self.case["solver"]
         ys = self.case["material"]["yield_strength_Pa"]
         L, band = strand_length(info), end_band(info)
         wires, flags = wire_results(fld, self.bodies, self.body_elem, info, self.h, band, ys)
-        pairs, pflags = pair_results(self.op, res.u, info, band, ys, 2 * self.h)
+        pairs, pflags = pair_results(op, res.u, info, band, ys, 2 * self.h)
         if self.friction is not None:
             for rec, fx in zip(pairs, pair_friction_summary(self.op, self.friction, res)):
                 ratio = fx.tangential_to_normal_ratio
@@ -200,7 +223,7 @@ class Problem:
             wires=wires,
             contact_pairs=pairs,
             flags=flags + pflags,
-            contact=self._contact_summary(res),
+            contact=self._contact_summary(res, op, updates),
             evaluation={"end_band_m": band, "section_station_m": mid_station(info), "element_size_m": self.h},
             supports=bc_meta,
             linear_solver=sv["linear_solver"],
@@ -210,9 +233,11 @@ class Problem:
                 setattr(out, k, v)
         return out
 
-    def _contact_summary(self, res: Any) -> ContactSummary:
-        ct, op = self.case["contact"], self.op
+    def _contact_summary(self, res: Any, op: ContactOperator, updates: list[dict[str, Any]] | None) -> ContactSummary:
+        ct = self.case["contact"]
         law = "frictionless" if self.friction is None else "Coulomb friction (regularised stick-slip, return map)"
+        if updates is not None:
+            law += ", augmented Lagrangian (Uzawa)"
         out = ContactSummary(
             pairs_found=self.pairs_found,
             pairs_built=len(op.pairs),
@@ -222,6 +247,8 @@ class Problem:
             penalty_Pa_per_m=sorted({r.penalty_Pa_per_m for r in op.pairs}),
             total_normal_force_N=float(np.sum(op.pressure(res.u) * op.w)) if op.nrows else 0.0,
             formulation=_FORMULATION.format(law=law),
+            penetration_max_m=float(max(0.0, -op.gap(res.u).min())) if op.nrows else 0.0,
+            augmented_lagrangian=updates,
         )
         if self.friction is not None:
             out.friction = FrictionSummary(

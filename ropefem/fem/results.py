@@ -83,7 +83,8 @@ class WireResult(_Record):
     location_m: list[float] | None = None
     max_principal_Pa: float | None = None
     max_principal_location_m: list[float] | None = None
-    _optional: ClassVar[tuple[str, ...]] = ("location_m", "max_principal_location_m")
+    fe_volume_m3: float | None = None  # the volume the FE integrates (curved P2: the true wire's)
+    _optional: ClassVar[tuple[str, ...]] = ("location_m", "max_principal_location_m", "fe_volume_m3")
 
 
 @dataclass
@@ -173,8 +174,10 @@ class ContactSummary(_Record):
     penalty_Pa_per_m: list[float]
     total_normal_force_N: float
     formulation: str
+    penetration_max_m: float | None = None  # of the true gap (m): what the penalty leaves
+    augmented_lagrangian: list[dict[str, Any]] | None = None  # one record per Uzawa solve
     friction: FrictionSummary | None = None
-    _optional: ClassVar[tuple[str, ...]] = ("friction",)
+    _optional: ClassVar[tuple[str, ...]] = ("friction", "penetration_max_m", "augmented_lagrangian")
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> ContactSummary:

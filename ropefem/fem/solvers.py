@@ -79,7 +79,6 @@ def _node_coords(x) -> np.ndarray:
     """Per-node coordinates (3, nnode) from a skfem vector basis or a (3, nnode) array."""
     if hasattr(x, "mesh") and hasattr(x, "nodal_dofs"):  # a skfem vector basis (doflocs may be disabled)
         return node_coordinates(x)
-        return node_coordinates(x)
     a = np.asarray(x, dtype=float)
     if a.ndim != 2 or a.shape[0] != 3:
         raise ValueError(f"dof coordinates must have shape (3, ndof/3), got {a.shape}")

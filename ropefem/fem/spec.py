@@ -63,8 +63,19 @@ CONTACT = Section(
             doc="sheave model: deformable body clamped at its bore, or a rigid analytic (torus) groove",
         ),
         "curvature_correction": Bool(
-            default=True, doc="measure initial gaps between quadratic surface reconstructions (removes facet sag)"
+            default=True,
+            doc="linear geometry only: measure initial gaps between quadratic surface reconstructions (facet sag)",
         ),
+        "formulation": Str(
+            default="augmented-lagrangian",
+            choices=("augmented-lagrangian", "penalty"),
+            doc="augmented-lagrangian: Uzawa updates until the penetration vanishes (pressures independent "
+            "of the penalty); penalty: one penalty solve (penetration p / eps remains)",
+        ),
+        "pressure_rtol": Num(
+            "", default=2e-2, gt=0.0, lt=1.0, doc="augmented Lagrangian: stop at this RMS pressure change (relative)"
+        ),
+        "max_augmentations": Int(default=12, ge=1, le=100, doc="augmented Lagrangian: most Uzawa updates"),
     },
     default={},
     doc="contact (Gauss-point-to-surface penalty; frictionless unless friction = true)",
@@ -73,6 +84,12 @@ CONTACT = Section(
 SOLVER = Section(
     {
         "order": Int(default=2, ge=1, le=2, doc="displacement order: 2 = P2 (default), 1 = P1"),
+        "geometry": Str(
+            default="curved",
+            choices=("curved", "linear"),
+            doc="curved: isoparametric P2 elements on the true wire, groove and bore surfaces (P2 only); "
+            "linear: straight-sided tetrahedra (inscribed polygons, a few % less wire section)",
+        ),
         "linear_solver": Str(
             default="auto",
             choices=("auto", "direct", "amg-cg", "p-multigrid", "contact-amg"),

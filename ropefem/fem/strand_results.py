@@ -105,6 +105,7 @@ def wire_results(
             location_m=loc.tolist(),
             max_principal_Pa=float(s1[ep, kp]),
             max_principal_location_m=q.x[ep, kp].tolist(),
+            fe_volume_m3=float(q.dV[emask].sum()),
         )
         if vmax > yield_Pa:
             flags.append(

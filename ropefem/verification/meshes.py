@@ -20,6 +20,7 @@ __all__ = [
     "rod_mesh",
     "classify_boundary",
     "extruded_pair",
+    "curved_cylinders_mesh",
 ]
 
 
@@ -136,3 +137,28 @@ def hertz_boundaries(
         "tcurv": lambda x, y, z: y > 0,
     }
     return classify_boundary(mesh, tests)
+
+
+def curved_cylinders_mesh(mesh, R_m: float, gap_m: float = 1e-9):
+    """The isoparametric ``MeshTet2`` of a two-cylinder mesh (:func:`hertz_cylinders_mesh`, or the
+    full cylinders of ``friction_cases``): the edge nodes of the curved boundary facets moved
+    radially onto the circles of radius ``R_m`` about (0, -R) (bottom body) and (0, R + gap)
+    (top body), in the x-y plane; every other edge node stays at its midpoint."""
+    from skfem import MeshTet2
+
+    m2 = MeshTet2.from_mesh(mesh)
+    doflocs = m2.doflocs.copy()
+    nv = mesh.nvertices
+    bf = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, bf]].mean(axis=1)
+    for cy, on in ((-R_m, mid[1] < 0), (R_m + gap_m, mid[1] > 0)):
+        fac = bf[on]
+        # keep the facets on the circle (not the flat, end or symmetry faces)
+        x, y = mesh.p[0, mesh.facets[:, fac]], mesh.p[1, mesh.facets[:, fac]] - cy
+        on_circle = np.all(np.abs(np.hypot(x, y) - R_m) < 1e-9 * R_m + 1e-12, axis=0)
+        edges = np.unique(mesh.f2e[:, fac[on_circle]])
+        c = doflocs[:, nv + edges]
+        r = np.hypot(c[0], c[1] - cy)
+        doflocs[0, nv + edges] = c[0] * R_m / r
+        doflocs[1, nv + edges] = cy + (c[1] - cy) * R_m / r
+    return MeshTet2(doflocs, mesh.t, _boundaries=mesh._boundaries, _subdomains=mesh._subdomains)
