@@ -6,9 +6,10 @@ converges (augmented Lagrangian).
 * The volume the FE integrates per wire (``fe_volume_m3``) is within 0.2 % of the exact helical
   wire at the shipped mesh size of ``cases/1x6.toml`` (the straight-sided mesh is a few % short).
 * Two parallel cylinders (Hertz line contact; Johnson 1985 ch. 4) on the curved mesh at
-  h = b/8 with the augmented Lagrangian: p0 within 0.5 % and b within 1 % of Hertz, and the
-  answer independent of the penalty: p0 and b change by less than 0.2 % from a penalty factor
-  of 10 to 30 (a plain penalty of 10 leaves p0 2.4 % low at this mesh).
+  h = b/8 with the augmented Lagrangian (default stopping test): p0 within 0.5 % and b within 1 %
+  of Hertz; run to a 1 % RMS pressure change, the answer is independent of the penalty: p0 and b
+  change by less than 0.2 % from a penalty factor of 10 to 30 (a plain penalty of 10 leaves p0
+  2.4 % low at this mesh).
 """
 
 from __future__ import annotations
@@ -57,23 +58,18 @@ def test_fe_volume_of_the_shipped_1x6_mesh(tmp_path):
         assert w["volume_m3"] < (1 - 5e-3) * w["analytic_volume_m3"]  # the straight-sided mesh is short
 
 
-def _hertz(penalty_factor: float, augmented: bool, div: int = 8) -> dict:
-    r = solve_hertz_cylinders(div, True, augmented, penalty_factor)
+def _hertz(penalty_factor: float, augmented: bool, div: int = 8, pressure_rtol: float | None = None) -> dict:
+    r = solve_hertz_cylinders(div, True, augmented, penalty_factor, pressure_rtol)
     return {"b": r["err_b"], "p0": r["err_p0"]}
 
 
-@pytest.fixture(scope="module")
-def hertz_al():
-    return {pf: _hertz(pf, True) for pf in (10.0, 30.0)}
-
-
-def test_hertz_augmented_lagrangian_on_the_curved_mesh(hertz_al):
-    r = hertz_al[10.0]
+def test_hertz_augmented_lagrangian_on_the_curved_mesh():
+    r = _hertz(10.0, True)  # the default stopping test (5 % RMS pressure change)
     assert abs(r["p0"]) < 5e-3 and abs(r["b"]) < 1e-2, r
 
 
-def test_hertz_pressure_independent_of_the_penalty(hertz_al):
-    a, b = hertz_al[10.0], hertz_al[30.0]
+def test_hertz_pressure_independent_of_the_penalty():
+    a, b = (_hertz(pf, True, pressure_rtol=1e-2) for pf in (10.0, 30.0))
     assert abs(a["p0"] - b["p0"]) < 2e-3 and abs(a["b"] - b["b"]) < 2e-3, (a, b)
     plain = _hertz(10.0, False)
     assert plain["p0"] < -0.015  # what the augmentation removes: the penalty's penetration

@@ -36,7 +36,7 @@ class AugmentedOptions:
     stopping test (RMS pressure change relative to the RMS pressure)."""
 
     max_updates: int = 12
-    pressure_rtol: float = 2e-2
+    pressure_rtol: float = 5e-2
 
 
 @dataclass

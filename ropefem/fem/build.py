@@ -135,7 +135,7 @@ def _augmented_options(ct: dict[str, Any]) -> AugmentedOptions | None:
     if ct.get("formulation", "augmented-lagrangian") != "augmented-lagrangian":
         return None
     return AugmentedOptions(
-        max_updates=int(ct.get("max_augmentations", 12)), pressure_rtol=float(ct.get("pressure_rtol", 2e-2))
+        max_updates=int(ct.get("max_augmentations", 12)), pressure_rtol=float(ct.get("pressure_rtol", 5e-2))
     )
 
 

@@ -73,7 +73,7 @@ CONTACT = Section(
             "of the penalty); penalty: one penalty solve (penetration p / eps remains)",
         ),
         "pressure_rtol": Num(
-            "", default=2e-2, gt=0.0, lt=1.0, doc="augmented Lagrangian: stop at this RMS pressure change (relative)"
+            "", default=5e-2, gt=0.0, lt=1.0, doc="augmented Lagrangian: stop at this RMS pressure change (relative)"
         ),
         "max_augmentations": Int(default=12, ge=1, le=100, doc="augmented Lagrangian: most Uzawa updates"),
     },

@@ -27,7 +27,9 @@ R, E, NU, T, B, GAP = 10e-3, 200e9, 0.3, 0.05e-3, 0.2e-3, 1e-9
 DIVISIONS = (4, 8, 16)
 
 
-def solve_hertz_cylinders(div: int, curved: bool, augmented: bool, penalty_factor: float = 10.0) -> dict:
+def solve_hertz_cylinders(
+    div: int, curved: bool, augmented: bool, penalty_factor: float = 10.0, pressure_rtol: float | None = None
+) -> dict:
     """One solve of the two-cylinder problem; errors of b and p0 against Hertz (fractions)."""
     Es = E / (2 * (1 - NU**2))
     P = np.pi * Es * B**2 / (4 * (R / 2))
@@ -51,7 +53,15 @@ def solve_hertz_cylinders(div: int, curved: bool, augmented: bool, penalty_facto
     t0 = time.perf_counter()
     updates = None
     if augmented:
-        ar = solve_augmented(K, np.zeros(basis.N), op, ctl, get_solver("direct"), opts, AugmentedOptions())
+        ar = solve_augmented(
+            K,
+            np.zeros(basis.N),
+            op,
+            ctl,
+            get_solver("direct"),
+            opts,
+            AugmentedOptions() if pressure_rtol is None else AugmentedOptions(pressure_rtol=pressure_rtol),
+        )
         res, op, updates = ar.result, ar.op, len(ar.updates) - 1
     else:
         res = solve_contact(K, np.zeros(basis.N), op, ctl, get_solver("direct"), opts)
