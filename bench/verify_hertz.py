@@ -5,7 +5,9 @@ Reference: Hertz (Johnson, *Contact Mechanics*, 1985, ch. 4): b = sqrt(4 P' R / 
 p0 = 2 P' / (pi b). b from the pressure's second moment, p0 from an ellipse fit of p^2 to the
 facet-averaged pressures above 0.2 p_max (the estimators of tests/test_contact_hertz.py). The
 observed order of each error over the three meshes is log2(e_h / e_h/2) where both errors are
-above 1e-4 (below that the estimators' own noise dominates) and None otherwise.
+above 1e-4 and None otherwise. With the augmented Lagrangian the remaining errors (a few 0.1 %)
+are set by its stopping test (5 % RMS pressure change) and the estimators, not by h, so its
+"orders" carry no meaning; the penalty's errors fall slowly with h (eps = 10 E / h stiffens).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def run(out: Path) -> dict:
     (out / "verify_hertz.json").write_text(json.dumps(data, indent=2) + "\n")
     lines = [
         "| geometry | contact | h/b | DOFs | Newton | updates | b | p0 | penetration (m) | time (s) |",
-        "|---|" * 10,
+        "|" + "---|" * 10,
     ]
     for r in rows:
         lines.append(
