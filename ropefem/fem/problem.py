@@ -53,6 +53,7 @@ class LevelStart:
 
     warm: WarmStart
     load: float
+    multipliers: np.ndarray | None = None  # augmented Lagrangian: the converged contact pressures (Pa)
 
 
 @dataclass
@@ -134,11 +135,13 @@ class Problem:
             ctl.fixed = np.unique(np.concatenate([ctl.fixed, self.held_dofs]))
         load = self.load_of(axial_force_N)
         op, updates = self.op, None  # the operator whose pressures are the answer (with multipliers: AL)
-        warm = None
+        warm, lam0 = None, None
         if start is not None and len(start.warm.active) == self.op.nrows:
             ratio = load / start.load if load and start.load else 1.0
             cols = [None if c is None else c * ratio for c in start.warm.columns] if start.warm.columns else None
             warm = WarmStart(active=start.warm.active, columns=cols)
+            if start.multipliers is not None:  # the pressures scaled like the field: the Uzawa start
+                lam0 = start.multipliers * ratio
         bar = NewtonBar(sv["max_newton_iterations"], enabled=progress)
         try:
             if self.friction is not None:
@@ -148,7 +151,16 @@ class Problem:
                 )
             elif self.augmented is not None and self.op.nrows:
                 ar = solve_augmented(
-                    self.K, self.f, self.op, ctl, self.solver, self.newton, self.augmented, start=warm, progress=bar
+                    self.K,
+                    self.f,
+                    self.op,
+                    ctl,
+                    self.solver,
+                    self.newton,
+                    self.augmented,
+                    start=warm,
+                    lam=lam0,
+                    progress=bar,
                 )
                 res, op, updates = ar.result, ar.op, ar.updates
             else:
@@ -178,7 +190,9 @@ class Problem:
         fields = SolutionFields(
             self.basis, res.u, self.body_elem, self.E_elem, self.nu_elem, layer_of[self.body_elem], op, fld.sigma
         )
-        nxt = LevelStart(WarmStart(res.active, res.columns), load) if self.friction is None else None
+        nxt = None
+        if self.friction is None:
+            nxt = LevelStart(WarmStart(res.active, res.columns), load, op.lam if updates is not None else None)
         return Solution(results, {k: round(v, 3) for k, v in T.items()}, fields, nxt)
 
     def _results(
