@@ -235,6 +235,43 @@ def _inv3(J, iJ):
 
 
 @njit(inline="always")
+def _grads_affine(p, tv, e, dphi, W, G, w):
+    """G[q, a, :] = grad_X phi_a and w[q] = W_q |det J| on the affine tet e."""
+    nq, nb = dphi.shape[0], dphi.shape[1]
+    v0 = tv[e, 0]
+    J = np.empty((3, 3))
+    iJ = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            J[i, k] = p[tv[e, k + 1], i] - p[v0, i]
+    adet = abs(_inv3(J, iJ))
+    for q in range(nq):
+        w[q] = W[q] * adet
+        for a in range(nb):
+            for i in range(3):
+                G[q, a, i] = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
+
+
+@njit(inline="always")
+def _grads_iso(X, T, e, dphi, W, G, w):
+    """As ``_grads_affine`` on a curved (isoparametric P2) tet: J_q = sum_a x_a (x) grad phi_a(X_q)."""
+    nq, nb = dphi.shape[0], dphi.shape[1]
+    J = np.empty((3, 3))
+    iJ = np.empty((3, 3))
+    for q in range(nq):
+        for i in range(3):
+            for k in range(3):
+                s = 0.0
+                for a in range(nb):
+                    s += X[T[e, a], i] * dphi[q, a, k]
+                J[i, k] = s
+        w[q] = W[q] * abs(_inv3(J, iJ))
+        for a in range(nb):
+            for i in range(3):
+                G[q, a, i] = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
+
+
+@njit(inline="always")
 def _elastic_blocks(G, Gw, la, m_, Ke, le):
     """Ke[le, a, b] = lam S + mu S^T + mu tr(S) I with S_ij = sum_q Gw[q, a, i] G[q, b, j]
     (isotropic elasticity, physical gradients G, weighted copy Gw), both triangles at once."""
@@ -267,26 +304,14 @@ def _elastic_chunk(p, tv, T, e0, e1, dphi, W, lam, mu, Ke):
     nq, nb = dphi.shape[0], dphi.shape[1]
     for e in prange(e0, e1):
         le = e - e0
-        v0, v1, v2, v3 = tv[e, 0], tv[e, 1], tv[e, 2], tv[e, 3]
-        J = np.empty((3, 3))
-        for i in range(3):
-            J[i, 0] = p[v1, i] - p[v0, i]
-            J[i, 1] = p[v2, i] - p[v0, i]
-            J[i, 2] = p[v3, i] - p[v0, i]
-        # inverse by cofactors: rows of inv(J)
-        iJ = np.empty((3, 3))
-        det = _inv3(J, iJ)
-        adet = abs(det)
-        # physical gradients G[q, a, i] = sum_k dphi[q, a, k] invJ[k, i], weighted copy Gw
         G = np.empty((nq, nb, 3))
+        w = np.empty(nq)
+        _grads_affine(p, tv, e, dphi, W, G, w)
         Gw = np.empty((nq, nb, 3))
         for q in range(nq):
-            wq = W[q] * adet
             for a in range(nb):
                 for i in range(3):
-                    s = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
-                    G[q, a, i] = s
-                    Gw[q, a, i] = wq * s
+                    Gw[q, a, i] = w[q] * G[q, a, i]
         _elastic_blocks(G, Gw, lam[e], mu[e], Ke, le)
 
 
@@ -299,23 +324,13 @@ def _elastic_chunk_iso(X, T, e0, e1, dphi, W, lam, mu, Ke):
     for e in prange(e0, e1):
         le = e - e0
         G = np.empty((nq, nb, 3))
+        w = np.empty(nq)
+        _grads_iso(X, T, e, dphi, W, G, w)
         Gw = np.empty((nq, nb, 3))
-        J = np.empty((3, 3))
-        iJ = np.empty((3, 3))
         for q in range(nq):
-            for i in range(3):
-                for k in range(3):
-                    s = 0.0
-                    for a in range(nb):
-                        s += X[T[e, a], i] * dphi[q, a, k]
-                    J[i, k] = s
-            det = _inv3(J, iJ)
-            wq = W[q] * abs(det)
             for a in range(nb):
                 for i in range(3):
-                    s = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
-                    G[q, a, i] = s
-                    Gw[q, a, i] = wq * s
+                    Gw[q, a, i] = w[q] * G[q, a, i]
         _elastic_blocks(G, Gw, lam[e], mu[e], Ke, le)
 
 

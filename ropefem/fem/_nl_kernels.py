@@ -25,48 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from ._kernels import _inv3, _scatter_chunk, njit, num_threads, prange, row_partition
+from ._kernels import _grads_affine, _grads_iso, _scatter_chunk, njit, num_threads, prange, row_partition
 
 __all__ = ["force_data", "tangent_data"]
 
 _opts: dict[str, Any] = dict(cache=True, nogil=True)
-
-
-@njit(inline="always")
-def _grads_affine(p, tv, e, dphi, W, G, w):
-    """G[q, a, :] = grad_X phi_a and w[q] = W_q |det J| on the affine tet e."""
-    nq, nb = dphi.shape[0], dphi.shape[1]
-    v0 = tv[e, 0]
-    J = np.empty((3, 3))
-    iJ = np.empty((3, 3))
-    for i in range(3):
-        for k in range(3):
-            J[i, k] = p[tv[e, k + 1], i] - p[v0, i]
-    adet = abs(_inv3(J, iJ))
-    for q in range(nq):
-        w[q] = W[q] * adet
-        for a in range(nb):
-            for i in range(3):
-                G[q, a, i] = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
-
-
-@njit(inline="always")
-def _grads_iso(X, T, e, dphi, W, G, w):
-    """As ``_grads_affine`` on a curved (isoparametric P2) tet: J_q = sum_a x_a (x) grad phi_a(X_q)."""
-    nq, nb = dphi.shape[0], dphi.shape[1]
-    J = np.empty((3, 3))
-    iJ = np.empty((3, 3))
-    for q in range(nq):
-        for i in range(3):
-            for k in range(3):
-                s = 0.0
-                for a in range(nb):
-                    s += X[T[e, a], i] * dphi[q, a, k]
-                J[i, k] = s
-        w[q] = W[q] * abs(_inv3(J, iJ))
-        for a in range(nb):
-            for i in range(3):
-                G[q, a, i] = dphi[q, a, 0] * iJ[0, i] + dphi[q, a, 1] * iJ[1, i] + dphi[q, a, 2] * iJ[2, i]
 
 
 @njit(inline="always")
